@@ -1,0 +1,103 @@
+"""The raw MISSION_ITEM_INT item that the mission builder, the file formats and the link share.
+
+Fields are exactly the wire fields (x/y are latitude/longitude in degE7 for global frames),
+so that what is written to a file, sent on the wire and read back can be compared field by
+field. Parameters may be NaN ("unset", e.g. yaw); :meth:`MissionItem.same_as` treats NaN as
+equal to NaN, which plain ``==`` on floats does not.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from enum import IntEnum
+
+__all__ = ["MissionItem", "MissionType"]
+
+
+class MissionType(IntEnum):
+    """MAV_MISSION_TYPE: the three lists a vehicle holds."""
+
+    MISSION = 0
+    FENCE = 1
+    RALLY = 2
+
+
+@dataclass(frozen=True)
+class MissionItem:
+    """One MISSION_ITEM_INT (message 73) without the target ids."""
+
+    seq: int
+    frame: int
+    command: int
+    current: int = 0
+    autocontinue: int = 1
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    x: int = 0
+    y: int = 0
+    z: float = 0.0
+    mission_type: int = MissionType.MISSION
+
+    @property
+    def params(self) -> tuple[float, float, float, float]:
+        return (self.param1, self.param2, self.param3, self.param4)
+
+    def with_seq(self, seq: int) -> MissionItem:
+        return replace(self, seq=seq)
+
+    def same_as(
+        self, other: MissionItem, *, z_tol: float = 0.0, ignore_current: bool = False
+    ) -> bool:
+        """Field-by-field equality with NaN == NaN and float32 wire rounding allowed in z."""
+        if (self.seq, self.frame, self.command, self.x, self.y, self.mission_type) != (
+            other.seq,
+            other.frame,
+            other.command,
+            other.x,
+            other.y,
+            other.mission_type,
+        ):
+            return False
+        if not ignore_current and self.current != other.current:
+            return False
+        if self.autocontinue != other.autocontinue:
+            return False
+        for a, b in zip(self.params, other.params, strict=True):
+            if not _float_eq(a, b, 0.0):
+                return False
+        return _float_eq(self.z, other.z, z_tol)
+
+    def differences(self, other: MissionItem) -> list[str]:
+        """Names and values of the fields that differ, for readable verification diffs."""
+        out = []
+        for name in (
+            "seq",
+            "frame",
+            "command",
+            "current",
+            "autocontinue",
+            "param1",
+            "param2",
+            "param3",
+            "param4",
+            "x",
+            "y",
+            "z",
+            "mission_type",
+        ):
+            a, b = getattr(self, name), getattr(other, name)
+            if isinstance(a, float) or isinstance(b, float):
+                if not _float_eq(float(a), float(b), 0.0):
+                    out.append(f"{name}: {a!r} != {b!r}")
+            elif a != b:
+                out.append(f"{name}: {a!r} != {b!r}")
+        return out
+
+
+def _float_eq(a: float, b: float, tol: float) -> bool:
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return a == b or abs(a - b) <= tol
