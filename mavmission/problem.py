@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -28,7 +28,7 @@ Point = tuple[float, ...]
 PLANNING_MARGIN_M = 1e-6
 
 
-class PlanStatus(str, Enum):
+class PlanStatus(StrEnum):
     """Why the planner stopped."""
 
     #: A path was found and the search proved nothing cheaper exists within the reported gap.
