@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, replace
 from enum import IntEnum
 
-__all__ = ["MissionItem", "MissionType"]
+__all__ = ["Mission", "MissionItem", "MissionType"]
 
 
 class MissionType(IntEnum):
@@ -101,3 +101,30 @@ def _float_eq(a: float, b: float, tol: float) -> bool:
     if math.isnan(a) or math.isnan(b):
         return math.isnan(a) and math.isnan(b)
     return a == b or abs(a - b) <= tol
+
+
+@dataclass(frozen=True)
+class Mission:
+    """Everything one vehicle gets: the mission, fence and rally lists, as on the wire.
+
+    ``items`` is exactly the MISSION list for ``firmware``: for ArduPilot seq 0 is the home
+    item (which the vehicle overwrites), for PX4 there is no home item. ``home`` is the
+    planned home position (lat deg, lon deg, alt m AMSL) that files record separately.
+    """
+
+    firmware: str
+    items: tuple[MissionItem, ...] = ()
+    fence: tuple[MissionItem, ...] = ()
+    rally: tuple[MissionItem, ...] = ()
+    home: tuple[float, float, float] | None = None
+    #: "relative" (MAV_FRAME_GLOBAL_RELATIVE_ALT_INT) or "amsl" (MAV_FRAME_GLOBAL_INT).
+    altitude_frame: str = "relative"
+    #: Things a pilot should know (e.g. the fence exceeds the flavour's usual capacity).
+    warnings: tuple[str, ...] = ()
+
+    def items_of(self, mission_type: int) -> tuple[MissionItem, ...]:
+        return {
+            MissionType.MISSION: self.items,
+            MissionType.FENCE: self.fence,
+            MissionType.RALLY: self.rally,
+        }[MissionType(mission_type)]
