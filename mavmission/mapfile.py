@@ -287,7 +287,7 @@ class _Validator:
     ) -> Mapping[str, Any]:
         if not isinstance(value, dict):
             what = field if field else "the file"
-            raise self.fail(field, f"expected a mapping for {what}, got {type_name(value)}", value)
+            raise self.fail(field, f"expected a mapping for {what}, not {type_name(value)}", value)
         for key in value:
             if not isinstance(key, str):
                 raise self.fail(join(field, str(key)), "keys must be strings", key)
@@ -313,7 +313,7 @@ class _Validator:
         expected: str = "a number",
     ) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(field, f"expected {expected}, got {type_name(value)}", value)
+            raise self.fail(field, f"expected {expected}, not {type_name(value)}", value)
         number = float(value)
         if not math.isfinite(number):
             raise self.fail(field, f"expected {expected}; NaN and infinity are not allowed", value)
@@ -323,7 +323,7 @@ class _Validator:
 
     def string(self, value: Any, field: str) -> str:
         if not isinstance(value, str):
-            raise self.fail(field, f"expected a string, got {type_name(value)}", value)
+            raise self.fail(field, f"expected a string, not {type_name(value)}", value)
         return value
 
     def choice(self, value: Any, field: str, options: Sequence[str]) -> str:
@@ -337,7 +337,7 @@ class _Validator:
     def point(self, value: Any, field: str, dim: int | None) -> tuple[float, ...]:
         if not isinstance(value, list):
             raise self.fail(
-                field, f"expected a point [x, y] or [x, y, z], got {type_name(value)}", value
+                field, f"expected a point [x, y] or [x, y, z], not {type_name(value)}", value
             )
         if dim is None:
             if len(value) not in (2, 3):
@@ -484,7 +484,7 @@ class _Validator:
             return ()
         if not isinstance(value, list):
             raise self.fail(
-                "obstacles", f"expected a list of obstacles, got {type_name(value)}", value
+                "obstacles", f"expected a list of obstacles, not {type_name(value)}", value
             )
         if len(value) > MAX_OBSTACLES:
             raise self.fail(
@@ -510,7 +510,7 @@ class _Validator:
     def scalar_name(self, value: Any, where: str) -> str:
         if isinstance(value, str | int) and not isinstance(value, bool):
             return str(value)
-        raise self.fail(f"{where}.name", f"expected a string, got {type_name(value)}", value)
+        raise self.fail(f"{where}.name", f"expected a string, not {type_name(value)}", value)
 
     def planner(self, value: Any) -> PlannerOptions:
         keys = {"algorithm", "turn_cost", "max_turn_deg", "time_limit", "ray_step_deg", "max_depth"}
@@ -635,13 +635,13 @@ def type_name(value: Any) -> str:
     if value is None:
         return "nothing (null)"
     if isinstance(value, bool):
-        return f"a boolean ({value})"
+        return "a boolean"
     if isinstance(value, dict):
         return "a mapping"
     if isinstance(value, list):
         return "a list"
     if isinstance(value, str):
-        return f"a string ({value!r})" if len(value) < 40 else "a string"
+        return "a string"
     if isinstance(value, int | float):
-        return f"a number ({value})"
+        return "a number"
     return type(value).__name__
