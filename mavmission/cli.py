@@ -75,6 +75,66 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- mission files
 
 
+def _add_convert(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "convert",
+        help="convert a mission between .plan and QGC WPL 110 (.waypoints)",
+        description=(
+            "Read a mission file and write it in the format given by OUT's suffix (.plan; "
+            ".waypoints/.wpl/.txt for QGC WPL 110). Exit 2 and write nothing on bad input."
+        ),
+    )
+    p.add_argument("input", metavar="IN", help="mission file to read")
+    p.add_argument("output", metavar="OUT", help="mission file to write")
+    p.add_argument(
+        "--firmware",
+        choices=("px4", "ardupilot"),
+        help="flavour to write (default: the .plan's firmwareType; ardupilot for WPL input)",
+    )
+    p.set_defaults(handler=_cmd_convert)
+
+
+def _cmd_convert(args: argparse.Namespace) -> int:
+    from mavmission.atomic import write_text_atomic
+    from mavmission.missionfile import lost_in, read_mission_file, render_mission
+
+    mission = read_mission_file(args.input, firmware=args.firmware)
+    text = render_mission(args.output, mission)
+    for note in lost_in(args.output, mission):
+        sys.stderr.write(f"mavmission: warning: {note}; use a .plan file to keep it\n")
+    write_text_atomic(args.output, text)
+    print(
+        f"{args.output}: {len(mission.items)} mission items, {len(mission.fence)} fence items, "
+        f"{len(mission.rally)} rally points ({mission.firmware}, {mission.altitude_frame} altitude)"
+    )
+    return EXIT_OK
+
+
+def _add_show(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "show",
+        help="print the items of a mission file as a table",
+        description="Print a .plan or QGC WPL 110 file's items: seq, command, frame, "
+        "lat, lon, alt and params.",
+    )
+    p.add_argument("file", metavar="FILE", help="mission file (.plan, .waypoints, .wpl, .txt)")
+    p.add_argument(
+        "--firmware",
+        choices=("px4", "ardupilot"),
+        help="how to read a WPL file's line 0 (default ardupilot: it is item 0, home)",
+    )
+    p.set_defaults(handler=_cmd_show)
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    from mavmission.missionfile import read_mission_file
+    from mavmission.showtable import print_mission
+
+    mission = read_mission_file(args.file, firmware=args.firmware)
+    print_mission(mission, title=args.file)
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- link
 
 
@@ -85,6 +145,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_validate,
+    _add_convert,
+    _add_show,
 ]
 
 

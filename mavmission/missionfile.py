@@ -1,0 +1,148 @@
+"""Read and write mission files by suffix, and export a planned mission to several files.
+
+``.plan`` is QGroundControl JSON (:mod:`mavmission.qgcplan`); ``.waypoints``, ``.wpl`` and
+``.txt`` are ``QGC WPL 110`` (:mod:`mavmission.wpl`), the suffixes QGroundControl and
+Mission Planner use. Every output goes through :func:`mavmission.atomic.write_text_atomic`,
+and every output of one call is rendered before the first is written, so bad input never
+leaves a file half-written or a set of files half-updated.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from mavmission.atomic import write_text_atomic
+from mavmission.errors import MissionFileError
+from mavmission.items import Mission
+from mavmission.mapfile import FIRMWARES, MapSpec
+
+__all__ = [
+    "MAX_MISSION_BYTES",
+    "PLAN_SUFFIXES",
+    "WPL_SUFFIXES",
+    "export_files",
+    "file_kind",
+    "lost_in",
+    "read_mission_file",
+    "render_mission",
+    "write_mission_file",
+]
+
+PLAN_SUFFIXES = (".plan",)
+WPL_SUFFIXES = (".waypoints", ".wpl", ".txt")
+#: Refuse mission files larger than this before reading them.
+MAX_MISSION_BYTES = 50 * 1024 * 1024
+
+
+def file_kind(path: str | os.PathLike[str]) -> str:
+    """``"plan"`` or ``"wpl"`` from the suffix; :class:`MissionFileError` for anything else."""
+    suffix = Path(path).suffix.lower()
+    if suffix in PLAN_SUFFIXES:
+        return "plan"
+    if suffix in WPL_SUFFIXES:
+        return "wpl"
+    raise MissionFileError(
+        f"{os.fspath(path)}: unknown mission file type {suffix or '(no suffix)'!r}; "
+        f"expected {', '.join(PLAN_SUFFIXES + WPL_SUFFIXES)}"
+    )
+
+
+def read_mission_file(path: str | os.PathLike[str], *, firmware: str | None = None) -> Mission:
+    """Read a .plan or WPL file into a :class:`Mission`.
+
+    ``firmware``: for .plan, converts to that flavour if the file says otherwise (and is
+    required when the file's firmwareType is generic); for WPL, says how to read line 0
+    (default ``ardupilot``: line 0 is the seq-0 home item; ``px4``: it becomes only
+    ``Mission.home``).
+    """
+    if firmware is not None and firmware not in FIRMWARES:
+        raise MissionFileError(f"firmware must be one of {', '.join(FIRMWARES)}, got {firmware!r}")
+    source = os.fspath(path)
+    kind = file_kind(source)
+    try:
+        size = os.stat(source).st_size
+        if size > MAX_MISSION_BYTES:
+            raise MissionFileError(
+                f"{source}: file is {size / 1e6:.1f} MB; mission files are limited to "
+                f"{MAX_MISSION_BYTES / 1e6:.0f} MB"
+            )
+        with open(source, "rb") as fh:
+            raw = fh.read(MAX_MISSION_BYTES + 1)
+    except FileNotFoundError:
+        raise MissionFileError(f"{source}: file not found") from None
+    except IsADirectoryError:
+        raise MissionFileError(f"{source}: is a directory, not a mission file") from None
+    except OSError as exc:
+        raise MissionFileError(f"{source}: cannot read file: {exc.strerror}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise MissionFileError(
+            f"{source}: not UTF-8 text (bad byte at offset {exc.start})"
+        ) from None
+    if kind == "plan":
+        from mavmission.qgcplan import from_plan
+
+        return from_plan(text, source, firmware=firmware)
+    from mavmission.wpl import from_wpl
+
+    return from_wpl(text, source, firmware=firmware or "ardupilot")
+
+
+def render_mission(path: str | os.PathLike[str], mission: Mission) -> str:
+    """The text :func:`write_mission_file` would write to ``path``."""
+    if file_kind(path) == "plan":
+        from mavmission.qgcplan import to_plan
+
+        return to_plan(mission)
+    from mavmission.wpl import to_wpl
+
+    return to_wpl(mission)
+
+
+def lost_in(path: str | os.PathLike[str], mission: Mission) -> list[str]:
+    """What writing ``mission`` to ``path`` leaves out (WPL has no fence or rally list)."""
+    if file_kind(path) == "plan":
+        return []
+    notes = []
+    if mission.fence:
+        notes.append(f"the geofence ({len(mission.fence)} items) is not stored in WPL files")
+    if mission.rally:
+        notes.append(f"the rally points ({len(mission.rally)}) are not stored in WPL files")
+    return notes
+
+
+def write_mission_file(path: str | os.PathLike[str], mission: Mission) -> None:
+    """Write ``mission`` as .plan or WPL (by suffix), atomically."""
+    write_text_atomic(path, render_mission(path, mission))
+
+
+def export_files(
+    spec: MapSpec,
+    path: Sequence[Sequence[float]],
+    mission: Mission,
+    *,
+    plan: str | os.PathLike[str] | None = None,
+    wpl: str | os.PathLike[str] | None = None,
+    geojson: str | os.PathLike[str] | None = None,
+) -> list[str]:
+    """Write the requested files (any subset); returns the paths written, in that order.
+
+    The .plan and WPL outputs are written in their own format whatever their suffix.
+    """
+    from mavmission.geojson import to_geojson
+    from mavmission.qgcplan import to_plan
+    from mavmission.wpl import to_wpl
+
+    outputs: list[tuple[str, str]] = []
+    if plan is not None:
+        outputs.append((os.fspath(plan), to_plan(mission)))
+    if wpl is not None:
+        outputs.append((os.fspath(wpl), to_wpl(mission)))
+    if geojson is not None:
+        outputs.append((os.fspath(geojson), to_geojson(spec, path, mission)))
+    for target, text in outputs:
+        write_text_atomic(target, text)
+    return [target for target, _ in outputs]

@@ -1,0 +1,68 @@
+"""Render a mission as rich tables for ``mavmission show``: seq, command, frame, position."""
+
+from __future__ import annotations
+
+import math
+
+from rich.console import Console
+from rich.table import Table
+
+from mavmission.geodesy import e7_to_deg
+from mavmission.items import Mission, MissionItem
+from mavmission.mavlink_enums import GLOBAL_FRAMES, command_name, frame_name
+
+__all__ = ["mission_tables", "print_mission"]
+
+
+def _p(value: float) -> str:
+    return "NaN" if math.isnan(value) else f"{value:g}"
+
+
+def _table(title: str, items: tuple[MissionItem, ...]) -> Table:
+    table = Table(title=title, title_justify="left")
+    for name in ("seq", "command", "frame", "lat", "lon", "alt", "p1", "p2", "p3", "p4"):
+        table.add_column(name, justify="left" if name in ("command", "frame") else "right")
+    for it in items:
+        if it.frame in GLOBAL_FRAMES:
+            lat, lon = f"{e7_to_deg(it.x):.7f}", f"{e7_to_deg(it.y):.7f}"
+            alt = f"{it.z:.2f}"
+        else:
+            lat = lon = alt = "-"
+        table.add_row(
+            str(it.seq),
+            command_name(it.command),
+            frame_name(it.frame),
+            lat,
+            lon,
+            alt,
+            *(_p(v) for v in it.params),
+        )
+    return table
+
+
+def mission_tables(mission: Mission) -> list[Table]:
+    """One table for the mission list, and one each for fence and rally when present."""
+    tables = [_table("mission", mission.items)]
+    if mission.fence:
+        tables.append(_table("geofence", mission.fence))
+    if mission.rally:
+        tables.append(_table("rally points", mission.rally))
+    return tables
+
+
+def print_mission(mission: Mission, *, title: str, console: Console | None = None) -> None:
+    """Print a header line (firmware, home, altitude frame) and the tables to stdout."""
+    out = console or Console()
+    if console is None and not out.is_terminal:
+        out = Console(width=160)  # pipes and files get whole names, not "NAV_WA…"
+    home = (
+        "none"
+        if mission.home is None
+        else f"{mission.home[0]:.7f}, {mission.home[1]:.7f}, {mission.home[2]:.2f} m AMSL"
+    )
+    out.print(
+        f"{title}: {mission.firmware}, altitude {mission.altitude_frame}, home {home}",
+        highlight=False,
+    )
+    for table in mission_tables(mission):
+        out.print(table)
