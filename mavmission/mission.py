@@ -85,7 +85,9 @@ def build_mission(
         if spec.dim == 2:
             assert spec.altitude is not None
             return spec.altitude
-        return enu_to_geodetic(p[0], p[1], p[2], origin)[2] - origin.alt
+        # Rounded to 1 µm (float32 on the wire keeps ~4 µm at 60 m) so that .plan and WPL
+        # (6 decimals) hold the same value.
+        return round(enu_to_geodetic(p[0], p[1], p[2], origin)[2] - origin.alt, 6)
 
     def latlon(p: Sequence[float], up: float) -> tuple[int, int]:
         lat, lon, _ = enu_to_geodetic(p[0], p[1], up, origin)
