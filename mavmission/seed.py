@@ -220,10 +220,12 @@ def _dfs(s: _Search, path: list[np.ndarray], rays: list[_Ray], g: float) -> None
         return
     points, steps, dirs, free_len, f = _children(s, p, prev, g)
     depth = len(path)  # turning points on the path of each child
-    block = 64
+    block = 256
     for lo in range(0, len(f), block):
         if f[lo] >= s.best_cost:
             break
+        if time.perf_counter() > s.deadline:
+            raise _Timeout
         # The goal-heading ray of each child, tested for a block at once: when it reaches
         # the goal, any detour from that child has more length (triangle inequality) and
         # more turns, so the child is a leaf and its path cost is exactly f.
@@ -250,8 +252,17 @@ def _dfs(s: _Search, path: list[np.ndarray], rays: list[_Ray], g: float) -> None
 
 
 def _goal_free(s: _Search, points: np.ndarray) -> np.ndarray:
-    """For each point: the straight segment to the goal is free (the goal-heading ray)."""
-    return _segments_clear(s, points, np.broadcast_to(s.goal, points.shape))
+    """For each point: the straight segment to the goal is free (the goal-heading ray).
+
+    Walked backwards, from the goal toward every point at once: one origin, so the
+    nearest-first ray walk applies (much faster than testing each segment against all N).
+    """
+    rel = points - s.goal
+    dist = np.sqrt((rel**2).sum(axis=1))
+    safe = np.where(dist > 0, dist, 1.0)
+    free = walk_rays(s.centers, s.radii, s.goal, rel / safe[:, None], s.lo, s.hi)
+    out: np.ndarray = (dist == 0) | (free >= dist - 1e-9)
+    return out
 
 
 def _record(s: _Search, path: list[np.ndarray], rays: list[_Ray], cost: float) -> None:
@@ -369,7 +380,7 @@ def _refine(s: _Search, deadline: float) -> list[Point] | None:
     order = order[cost.ravel()[order] < s.best_cost - 1e-9]
     if len(order) == 0:
         return None
-    p2_ok = _segments_clear(s, p2, np.broadcast_to(goal, p2.shape))
+    p2_ok = _goal_free(s, p2)
     batch = 256
     for lo in range(0, len(order), batch):
         if time.perf_counter() > deadline:
