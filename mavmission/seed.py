@@ -42,6 +42,8 @@ _SAME_POINT_M = 1e-6
 REFINE_SAMPLES = 48
 #: The refining step stops early when this share of the budget is used (it needs no more).
 _DFS_SHARE = 0.9
+#: ... and the refining step stops at this share (the final check and result need the rest).
+_REFINE_SHARE = 0.97
 #: Tangent-cone generators per sphere in 3D, evenly spaced; two lie in the point-centre-goal plane.
 _CONE_RAYS = 8
 
@@ -157,7 +159,7 @@ def plan_seed(problem: Problem) -> PlanResult:
         )
 
     unrefined = [tuple(float(v) for v in p) for p in s.best_path]
-    refined = _refine(s, t0 + problem.time_limit)
+    refined = _refine(s, t0 + _REFINE_SHARE * problem.time_limit)
     waypoints = unrefined
     unrefined_cost = path_cost(unrefined, problem.turn_cost)
     stats["unrefined_cost"] = unrefined_cost
