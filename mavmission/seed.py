@@ -40,10 +40,12 @@ _MIN_STEP_M = 1e-4
 _SAME_POINT_M = 1e-6
 #: Points sampled on ray 1 and on ray 2 by the refining step (the thesis's "incremental step").
 REFINE_SAMPLES = 48
-#: The refining step stops early when this share of the budget is used (it needs no more).
+#: The depth-first search stops at this share of the time budget, leaving the rest for refining.
 _DFS_SHARE = 0.9
 #: ... and the refining step stops at this share (the final check and result need the rest).
 _REFINE_SHARE = 0.97
+#: At most this many fixed rays per node, whatever the step (memory stays bounded).
+_MAX_RAYS = 20_000
 #: Tangent-cone generators per sphere in 3D, evenly spaced; two lie in the point-centre-goal plane.
 _CONE_RAYS = 8
 
@@ -273,8 +275,11 @@ def _record(s: _Search, path: list[np.ndarray], rays: list[_Ray], cost: float) -
         return
     p = path[-1]
     dist = float(np.linalg.norm(s.goal - p))
-    d = (s.goal - p) / dist
-    free = float(walk_rays(s.centers, s.radii, p, d[None, :], s.lo, s.hi)[0])
+    if dist == 0.0:  # start == goal
+        d, free = np.zeros_like(p), 0.0
+    else:
+        d = (s.goal - p) / dist
+        free = float(walk_rays(s.centers, s.radii, p, d[None, :], s.lo, s.hi)[0])
     s.best_cost = cost
     s.best_path = [*path, s.goal.copy()]
     s.best_rays = [*rays, _Ray(p, d, max(free, dist))]
@@ -457,11 +462,11 @@ def direction_set(dim: int, step_deg: float, heading: np.ndarray | None = None) 
     """
     step = math.radians(step_deg)
     if dim == 2:
-        n = max(3, round(2.0 * math.pi / step))
+        n = min(_MAX_RAYS, max(3, round(2.0 * math.pi / step)))
         base = 0.0 if heading is None else math.atan2(float(heading[1]), float(heading[0]))
         ang = base + np.arange(n) * (2.0 * math.pi / n)
         return np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    n = max(8, round(4.0 * math.pi / step**2))
+    n = min(_MAX_RAYS, max(8, round(4.0 * math.pi / step**2)))
     k = np.arange(n) + 0.5
     z = 1.0 - 2.0 * k / n
     phi = math.pi * (3.0 - math.sqrt(5.0)) * k

@@ -308,3 +308,45 @@ def test_every_path_valid_and_above_lower_bound(problem: Problem) -> None:
         again = plan_seed(problem)
         assert again.waypoints == result.waypoints
         assert again.status is result.status
+
+
+def test_start_equals_goal() -> None:
+    result = plan_seed(make((5, 5), (5, 5), [[50, 0]], [10]))
+    assert result.found and result.cost == 0.0 and result.turns == 0
+
+
+def test_tiny_ray_step_is_bounded() -> None:
+    assert len(direction_set(2, 1e-6)) == 20_000
+    assert len(direction_set(3, 1e-3)) == 20_000
+
+
+@st.composite
+def small_maps_3d(draw: st.DrawFn) -> Problem:
+    n = draw(st.integers(1, 5))
+    coords = st.lists(st.floats(20, 80), min_size=3, max_size=3)
+    centers = np.array(draw(st.lists(coords, min_size=n, max_size=n)), float)
+    radii = np.array(draw(st.lists(st.floats(3, 15), min_size=n, max_size=n)), float)
+    start, goal = (5.0, 50.0, 50.0), (95.0, 50.0, 50.0)
+    for p in (start, goal):
+        radii = np.minimum(radii, np.linalg.norm(centers - p, axis=1) - 0.5)
+    return Problem(
+        start=start,
+        goal=goal,
+        centers=centers,
+        radii=np.maximum(radii, 0.1),
+        bounds=((0.0, 0.0, 0.0), (100.0, 100.0, 100.0)),
+        z_limits=(10.0, 90.0),
+        max_depth=1,
+        ray_step_deg=30.0,
+        time_limit=2.0,
+    )
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(small_maps_3d())
+def test_every_3d_path_valid_and_above_lower_bound(problem: Problem) -> None:
+    result = plan_seed(problem)
+    if result.found:
+        assert_valid(problem, result)
+    else:
+        assert result.status in (PlanStatus.EXHAUSTED, PlanStatus.TIMEOUT)
