@@ -506,7 +506,7 @@ def walk_rays(
     surface = np.sqrt(dist2) - r_hit
     order = np.argsort(surface, kind="stable")
     active = np.arange(len(dirs))
-    pos, size = 0, 64
+    pos, size = 0, 16
     while pos < n and len(active):
         idx = order[pos : pos + size]
         active = active[t[active] > surface[idx[0]]]
