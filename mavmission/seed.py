@@ -155,7 +155,7 @@ def plan_seed(problem: Problem) -> PlanResult:
             PlanStatus.EXHAUSTED,
             f"depth-limited search finished without reaching the goal within "
             f"{problem.max_depth} turning points ({problem.ray_step_deg:g} deg rays plus tangent "
-            "rays); this is not a proof that no path exists",
+            f"rays{_turn_note(problem)}); this is not a proof that no path exists",
             complete=True,
             stats=stats,
         )
@@ -191,6 +191,12 @@ def plan_seed(problem: Problem) -> PlanResult:
         complete=True,
         stats=stats,
     )
+
+
+def _turn_note(problem: Problem) -> str:
+    if problem.max_turn_deg is None:
+        return ""
+    return f", turns of at most {problem.max_turn_deg:g} deg"
 
 
 def as_valid(problem: Problem, waypoints: list[Point]) -> tuple[Point, ...] | None:
