@@ -61,6 +61,9 @@ def plot_plan(
             f"{target}: cannot plot to {target.suffix or 'a file without suffix'!r}; "
             f"use one of {', '.join(PLOT_FORMATS)}"
         )
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"{target}: cannot write plot: directory {parent} does not exist")
     n = len(problem.radii)
     if raw_radii is not None and len(raw_radii) != n:
         raise InputError(f"{target}: raw_radii has {len(raw_radii)} values for {n} obstacles")
@@ -80,7 +83,7 @@ def plot_title(problem: Problem, result: PlanResult) -> str:
     gap = f", gap x{result.gap:.3f}" if math.isfinite(result.gap) else ""
     return (
         f"{result.algorithm}: cost {result.cost:.2f} = length {result.length:.2f} + "
-        f"{result.turns} turns x {problem.turn_cost:g}\n"
+        f"{result.turns} turns x {result.turn_cost:g}\n"
         f"lower bound {lb}{gap}; {result.status.value} in {result.time_s:.2f} s"
     )
 
