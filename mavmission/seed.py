@@ -160,8 +160,10 @@ def plan_seed(problem: Problem) -> PlanResult:
             stats=stats,
         )
 
+    stats["search_s"] = time.perf_counter() - t0
     unrefined = [tuple(float(v) for v in p) for p in s.best_path]
     refined = _refine(s, t0 + _REFINE_SHARE * problem.time_limit)
+    stats["refine_s"] = time.perf_counter() - t0 - stats["search_s"]
     waypoints = unrefined
     unrefined_cost = path_cost(unrefined, problem.turn_cost)
     stats["unrefined_cost"] = unrefined_cost
@@ -389,34 +391,34 @@ def _refine(s: _Search, deadline: float) -> list[Point] | None:
     leg2g = np.linalg.norm(p2 - goal, axis=1)
     turns = (a > 0)[:, None].astype(float) + (leg2g > 0)[None, :]
     cost = a[:, None] + leg12 + leg2g[None, :] + s.problem.turn_cost * turns
-    order = np.argsort(cost, axis=None, kind="stable")
-    order = order[cost.ravel()[order] < s.best_cost - 1e-9]
-    if len(order) == 0:
-        return None
-    p2_ok = _goal_free(s, p2)
-    batch = 256
-    for lo in range(0, len(order), batch):
+    useful = cost < s.best_cost - 1e-9
+    useful &= _goal_free(s, p2)[None, :] & (leg12 > _MIN_STEP_M)
+    # P1 -> P2 free: one ray walk per P1 toward all of its useful P2 (nearest-first walk).
+    for i in np.nonzero(useful.any(axis=1))[0]:
         if time.perf_counter() > deadline:
             return None
-        idx = order[lo : lo + batch]
+        js = np.nonzero(useful[i])[0]
+        rel = p2[js] - p1[i]
+        free = walk_rays(s.centers, s.radii, p1[i], rel / leg12[i, js][:, None], s.lo, s.hi)
+        useful[i, js] = free >= leg12[i, js] - 1e-9
+    cost = np.where(useful, cost, np.inf)
+    for idx in np.argsort(cost, axis=None, kind="stable"):
         i, j = np.unravel_index(idx, cost.shape)
-        sel = p2_ok[j] & (leg12[i, j] > _MIN_STEP_M)
-        i, j = i[sel], j[sel]
-        if len(i) == 0:
+        if not math.isfinite(cost[i, j]):
+            break
+        cand = [start]
+        if a[i] > 0:
+            cand.append(p1[i])
+        cand.append(p2[j])
+        if leg2g[j] > 0:
+            cand.append(goal)
+        if s.cos_max_turn is not None and not _turns_ok(s, cand):
             continue
-        ok = _segments_clear(s, p1[i], p2[j])
-        for k in np.nonzero(ok)[0]:
-            cand = [start]
-            if a[i[k]] > 0:
-                cand.append(p1[i[k]])
-            cand.append(p2[j[k]])
-            if leg2g[j[k]] > 0:
-                cand.append(goal)
-            if s.cos_max_turn is not None and not _turns_ok(s, cand):
-                continue
-            pts = [tuple(float(v) for v in q) for q in cand]
-            if as_valid(s.problem, pts) is not None:
-                return pts
+        pts = [tuple(float(v) for v in q) for q in cand]
+        if as_valid(s.problem, pts) is not None:
+            return pts
+        if time.perf_counter() > deadline:
+            break
     return None
 
 
@@ -435,26 +437,6 @@ def _turns_ok(s: _Search, pts: list[np.ndarray]) -> bool:
         if n == 0.0 or not _turn_ok(s, pts[k - 1], pts[k], d / n):
             return False
     return True
-
-
-def _segments_clear(s: _Search, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """For each segment a[k]-b[k]: clear of every obstacle by ``_SEGMENT_MARGIN``."""
-    m = len(a)
-    out = np.ones(m, bool)
-    if len(s.radii) == 0 or m == 0:
-        return out
-    chunk = max(1, 2_000_000 // len(s.radii))
-    for lo in range(0, m, chunk):
-        aa, bb = a[lo : lo + chunk], b[lo : lo + chunk]
-        d = bb - aa
-        dd = (d**2).sum(axis=1)
-        rel = s.centers[None, :, :] - aa[:, None, :]
-        t = np.einsum("mnk,mk->mn", rel, d) / np.where(dd > 0, dd, 1.0)[:, None]
-        t = np.clip(t, 0.0, 1.0)
-        diff = rel - t[:, :, None] * d[:, None, :]
-        gap = np.sqrt((diff**2).sum(axis=2)) - s.radii[None, :]
-        out[lo : lo + chunk] = gap.min(axis=1) >= _SEGMENT_MARGIN
-    return out
 
 
 # --------------------------------------------------------------------------- rays
