@@ -148,3 +148,19 @@ def test_svg_output_is_reproducible(tmp_path: Path) -> None:
     plot_plan(problem_2d(), result_2d(), a)
     plot_plan(problem_2d(), result_2d(), b)
     assert a.read_bytes() == b.read_bytes()
+
+
+def test_plots_a_seed_result_without_bounds(tmp_path: Path) -> None:
+    from mavmission.seed import plan_seed
+
+    problem = Problem(
+        start=(0.0, 0.0),
+        goal=(100.0, 0.0),
+        centers=np.array([[50.0, 0.0], [40.0, 60.0]]),
+        radii=np.array([10.0, 30.0]),
+    )
+    result = plan_seed(problem)
+    assert result.found
+    out = tmp_path / "seed.png"
+    plot_plan(problem, result, out, raw_radii=np.array([9.0, 29.0]))
+    assert len(out.read_bytes()) > 10_000
