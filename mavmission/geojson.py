@@ -46,7 +46,13 @@ def to_geojson(spec: MapSpec, path: Sequence[Sequence[float]], mission: Mission)
     features.append(
         _feature(
             {"type": "LineString", "coordinates": line},
-            {"kind": "path", "vertices": len(line), "map": spec.name or spec.source},
+            {
+                "kind": "path",
+                "vertices": len(line),
+                "map": spec.name or spec.source,
+                "firmware": mission.firmware,
+                "altitude_frame": mission.altitude_frame,
+            },
         )
     )
     if mission.home is not None:
