@@ -255,11 +255,12 @@ def planned_home(mission: Mission) -> tuple[float, float, float]:
     """
     if mission.home is not None:
         return mission.home
-    candidates = mission.items if mission.firmware == "ardupilot" else ()
-    for it in (*candidates, *mission.items):
+    if mission.firmware == "ardupilot" and mission.items:
+        home = mission.items[0]
+        return (e7_to_deg(home.x), e7_to_deg(home.y), home.z)
+    for it in mission.items:
         if it.frame in GLOBAL_FRAMES:
-            alt = it.z if it is mission.items[0] and mission.firmware == "ardupilot" else 0.0
-            return (e7_to_deg(it.x), e7_to_deg(it.y), alt)
+            return (e7_to_deg(it.x), e7_to_deg(it.y), 0.0)
     return (0.0, 0.0, 0.0)
 
 

@@ -422,6 +422,12 @@ def from_plan(text: str, source: str = "<plan>", *, firmware: str | None = None)
         altitude_frame=altitude_frame,
     )
     if firmware is not None and firmware != fw:
+        if firmware == "ardupilot" and home is None:
+            r.fail(
+                "mission.plannedHomePosition",
+                "converting to ArduPilot needs a planned home (it becomes item 0)",
+                home_raw,
+            )
         mission = retarget(mission, firmware)
     return mission
 

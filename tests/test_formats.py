@@ -239,6 +239,14 @@ def test_do_jump_targets_are_file_ids_and_wire_seqs() -> None:
     assert ap.items[4].command == 177 and ap.items[4].param1 == 2.0
 
 
+def test_converting_to_ardupilot_needs_a_home() -> None:
+    doc = json.loads(GOOD_PLAN)
+    doc["mission"]["plannedHomePosition"] = [None, None, None]
+    assert from_plan(json.dumps(doc), "h.plan").home is None
+    with pytest.raises(MissionFileError, match="needs a planned home"):
+        from_plan(json.dumps(doc), "h.plan", firmware="ardupilot")
+
+
 def test_do_jump_to_a_missing_id_is_rejected() -> None:
     doc = json.loads(to_plan(_jump_mission()))
     doc["mission"]["items"][3]["params"][0] = 42
@@ -371,3 +379,19 @@ def test_show_prints_names(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
         "ardupilot",
     ):
         assert word in out
+
+
+def test_missions_without_home_still_get_a_planned_home() -> None:
+    px4 = mission_for("demo", "px4", fence=False)
+    bare = Mission(firmware="px4", items=px4.items)
+    doc = json.loads(to_plan(bare))
+    first = px4.items[0]
+    assert doc["mission"]["plannedHomePosition"] == [first.x / 1e7, first.y / 1e7, 0]
+    assert to_wpl(bare).split("\n")[1].split("\t")[8:11] == [
+        f"{first.x / 1e7:.8f}",
+        f"{first.y / 1e7:.8f}",
+        "0.000000",
+    ]
+    ap = mission_for("ardupilot-orchard", "ardupilot", fence=False)
+    bare_ap = Mission(firmware="ardupilot", items=ap.items)
+    assert json.loads(to_plan(bare_ap))["mission"]["plannedHomePosition"] == list(ap.home or ())
