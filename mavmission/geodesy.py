@@ -9,12 +9,21 @@ origin's altitude (we treat ``origin.alt`` as AMSL, as the map format does).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
+import numpy as np
 import pymap3d
 
 from mavmission.mapfile import Origin
 
-__all__ = ["E7", "deg_to_e7", "e7_to_deg", "enu_to_geodetic", "geodetic_to_enu"]
+__all__ = [
+    "E7",
+    "deg_to_e7",
+    "e7_to_deg",
+    "enu_to_geodetic",
+    "enu_to_geodetic_many",
+    "geodetic_to_enu",
+]
 
 #: Scale of MAVLink's integer latitude/longitude (degrees × 10⁷).
 E7 = 10_000_000
@@ -41,6 +50,30 @@ def enu_to_geodetic(
     if lon_f >= 180.0 or lon_f < -180.0:
         lon_f = (lon_f + 180.0) % 360.0 - 180.0
     return float(lat), lon_f, float(alt)
+
+
+def enu_to_geodetic_many(
+    east_m: Sequence[float] | np.ndarray,
+    north_m: Sequence[float] | np.ndarray,
+    up_m: Sequence[float] | np.ndarray,
+    origin: Origin,
+) -> list[tuple[float, float, float]]:
+    """:func:`enu_to_geodetic` for many points in one vectorised pymap3d call (fences of
+    thousands of obstacles), with the same longitude normalisation.
+    """
+    if len(east_m) == 0:
+        return []
+    lat, lon, alt = pymap3d.enu2geodetic(
+        np.asarray(east_m, float),
+        np.asarray(north_m, float),
+        np.asarray(up_m, float),
+        origin.lat,
+        origin.lon,
+        origin.alt,
+        deg=True,
+    )
+    lon = np.where((lon >= 180.0) | (lon < -180.0), (lon + 180.0) % 360.0 - 180.0, lon)
+    return [(float(a), float(b), float(c)) for a, b, c in zip(lat, lon, alt, strict=True)]
 
 
 def geodetic_to_enu(

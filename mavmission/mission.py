@@ -24,7 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from mavmission.geodesy import deg_to_e7, e7_to_deg, enu_to_geodetic
+from mavmission.geodesy import deg_to_e7, e7_to_deg, enu_to_geodetic, enu_to_geodetic_many
 from mavmission.items import Mission, MissionItem, MissionType
 from mavmission.mapfile import ALTITUDE_FRAMES, MapSpec
 from mavmission.mavlink_enums import GLOBAL_FRAMES, MavCmd, MavFrame
@@ -342,10 +342,12 @@ def _fence(
         )
     radii = spec.inflated_radii() if spec.obstacles else np.zeros(0)
     skip = set(skipped)
-    for ob, r in zip(spec.obstacles, radii, strict=True):
+    centers = spec.centers()
+    geo = enu_to_geodetic_many(centers[:, 0], centers[:, 1], np.zeros(len(radii)), origin)
+    for ob, r, (lat, lon, _) in zip(spec.obstacles, radii, geo, strict=True):
         if ob.index in skip:
             continue
-        x, y = vertex(ob.center[0], ob.center[1])
+        x, y = deg_to_e7(lat, limit=90.0), deg_to_e7(lon)
         out.append(
             MissionItem(
                 seq=0,

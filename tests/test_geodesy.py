@@ -8,7 +8,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mavmission.geodesy import deg_to_e7, e7_to_deg, enu_to_geodetic, geodetic_to_enu
+from mavmission.geodesy import (
+    deg_to_e7,
+    e7_to_deg,
+    enu_to_geodetic,
+    enu_to_geodetic_many,
+    geodetic_to_enu,
+)
 from mavmission.mapfile import Origin
 
 WGS84_A = 6378137.0
@@ -114,3 +120,14 @@ def test_deg_to_e7_range(bad: float) -> None:
 def test_latitude_limit() -> None:
     with pytest.raises(ValueError, match=r"\[-90, 90\]"):
         deg_to_e7(90.5, limit=90.0)
+
+
+@settings(max_examples=50, deadline=None)
+@given(origins, st.lists(offsets, min_size=1, max_size=20))
+def test_many_equals_one_by_one(origin: Origin, points: list[tuple[float, float, float]]) -> None:
+    many = enu_to_geodetic_many(
+        [p[0] for p in points], [p[1] for p in points], [p[2] for p in points], origin
+    )
+    for got, p in zip(many, points, strict=True):
+        # Same pymap3d formulas; SIMD array loops may differ from scalar ones in the last ulp.
+        assert got == pytest.approx(enu_to_geodetic(*p, origin), abs=1e-9, rel=0)
