@@ -100,6 +100,8 @@ def _cmd_convert(args: argparse.Namespace) -> int:
 
     mission = read_mission_file(args.input, firmware=args.firmware)
     text = render_mission(args.output, mission)
+    for note in mission.warnings:
+        sys.stderr.write(f"mavmission: warning: {note}\n")
     for note in lost_in(args.output, mission):
         sys.stderr.write(f"mavmission: warning: {note}; use a .plan file to keep it\n")
     write_text_atomic(args.output, text)
@@ -132,6 +134,8 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
     mission = read_mission_file(args.file, firmware=args.firmware)
     print_mission(mission, title=args.file)
+    for note in mission.warnings:
+        sys.stderr.write(f"mavmission: warning: {note}\n")
     return EXIT_OK
 
 

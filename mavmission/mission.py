@@ -33,6 +33,7 @@ __all__ = [
     "FENCE_CAPACITY",
     "SPEED_TYPE_GROUND",
     "build_mission",
+    "flavour_warnings",
     "mission_frame",
     "planned_home",
     "retarget",
@@ -245,6 +246,62 @@ def retarget(mission: Mission, firmware: str) -> Mission:
         altitude_frame=mission.altitude_frame,
         warnings=mission.warnings,
     )
+
+
+#: Commands PX4 accepts in a global frame (``parse_mavlink_mission_item``); any other command
+#: must use MAV_FRAME_MISSION or PX4 answers MAV_MISSION_UNSUPPORTED.
+_PX4_GLOBAL_OK = frozenset(
+    {
+        16,
+        17,
+        18,
+        19,
+        21,
+        22,
+        31,
+        80,
+        84,
+        85,
+        195,
+        201,
+        211,
+        400,
+        4501,
+        5000,
+        5001,
+        5002,
+        5003,
+        5004,
+        5100,
+    }
+)
+_TERRAIN = frozenset({MavFrame.GLOBAL_TERRAIN_ALT, MavFrame.GLOBAL_TERRAIN_ALT_INT})
+
+
+def flavour_warnings(mission: Mission) -> tuple[str, ...]:
+    """What the flavour's autopilot is known to refuse in this (typically imported) mission.
+
+    PX4 rejects terrain frames (MAV_MISSION_UNSUPPORTED_FRAME) and commands without a
+    position sent in a global frame (MAV_MISSION_UNSUPPORTED), as Mission Planner writes
+    DO_CHANGE_SPEED. Items are reported, not changed.
+    """
+    if mission.firmware != "px4":
+        return ()
+    out = []
+    terrain = [it.seq for it in mission.items if it.frame in _TERRAIN]
+    if terrain:
+        out.append(f"PX4 rejects terrain-following frames; items {terrain} use one")
+    wrong = [
+        it.seq
+        for it in mission.items
+        if it.frame in GLOBAL_FRAMES and it.command not in _PX4_GLOBAL_OK
+    ]
+    if wrong:
+        out.append(
+            f"PX4 answers MAV_MISSION_UNSUPPORTED to items {wrong}: their commands take no "
+            "position and need frame 2 (MAV_FRAME_MISSION)"
+        )
+    return tuple(out)
 
 
 def planned_home(mission: Mission) -> tuple[float, float, float]:

@@ -30,7 +30,7 @@ from mavmission.mavlink_enums import (
     file_frame,
     wire_frame,
 )
-from mavmission.mission import planned_home, retarget
+from mavmission.mission import flavour_warnings, planned_home, retarget
 
 __all__ = ["from_plan", "to_plan"]
 
@@ -429,7 +429,7 @@ def from_plan(text: str, source: str = "<plan>", *, firmware: str | None = None)
                 home_raw,
             )
         mission = retarget(mission, firmware)
-    return mission
+    return replace(mission, warnings=flavour_warnings(mission))
 
 
 def _item(

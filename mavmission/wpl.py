@@ -27,7 +27,7 @@ from mavmission.geodesy import deg_to_e7, e7_to_deg
 from mavmission.items import Mission, MissionItem
 from mavmission.mapfile import FIRMWARES
 from mavmission.mavlink_enums import GLOBAL_FRAMES, MavCmd, MavFrame, file_frame, wire_frame
-from mavmission.mission import planned_home
+from mavmission.mission import flavour_warnings, planned_home
 
 __all__ = ["HEADER", "from_wpl", "to_wpl"]
 
@@ -221,7 +221,10 @@ def from_wpl(text: str, source: str = "<wpl>", firmware: str = "ardupilot") -> M
             if it.command == MavCmd.DO_JUMP:
                 it = replace(it, param1=it.param1 - 1)
             rest.append(it.with_seq(it.seq - 1))
-        return Mission(firmware="px4", items=tuple(rest), home=home, altitude_frame=altitude_frame)
+        mission = Mission(
+            firmware="px4", items=tuple(rest), home=home, altitude_frame=altitude_frame
+        )
+        return replace(mission, warnings=flavour_warnings(mission))
     return Mission(
         firmware="ardupilot", items=tuple(items), home=home, altitude_frame=altitude_frame
     )

@@ -395,3 +395,17 @@ def test_missions_without_home_still_get_a_planned_home() -> None:
     ap = mission_for("ardupilot-orchard", "ardupilot", fence=False)
     bare_ap = Mission(firmware="ardupilot", items=ap.items)
     assert json.loads(to_plan(bare_ap))["mission"]["plannedHomePosition"] == list(ap.home or ())
+
+
+def test_px4_refusals_in_imported_files_are_warned() -> None:
+    text = (
+        "QGC WPL 110\n"
+        "0\t1\t0\t16\t0\t0\t0\t0\t-35.363261\t149.165230\t584.000000\t1\n"
+        "1\t0\t3\t178\t1\t5\t-1\t0\t0\t0\t0\t1\n"
+        "2\t0\t10\t16\t0\t2\t0\t0\t-35.362\t149.166\t25\t1\n"
+    )
+    px4 = from_wpl(text, "mp.waypoints", firmware="px4")
+    assert any("MAV_MISSION_UNSUPPORTED to items [0]" in w for w in px4.warnings)
+    assert any("terrain" in w and "[1]" in w for w in px4.warnings)
+    assert from_wpl(text, "mp.waypoints").warnings == ()
+    assert from_plan(to_plan(DEMO_PX4), "ok.plan").warnings == ()
