@@ -95,8 +95,7 @@ def _add_convert(sub: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _cmd_convert(args: argparse.Namespace) -> int:
-    from mavmission.atomic import write_text_atomic
-    from mavmission.missionfile import lost_in, read_mission_file, render_mission
+    from mavmission.missionfile import lost_in, read_mission_file, render_mission, write_output
 
     mission = read_mission_file(args.input, firmware=args.firmware)
     text = render_mission(args.output, mission)
@@ -104,7 +103,7 @@ def _cmd_convert(args: argparse.Namespace) -> int:
         sys.stderr.write(f"mavmission: warning: {note}\n")
     for note in lost_in(args.output, mission):
         sys.stderr.write(f"mavmission: warning: {note}; use a .plan file to keep it\n")
-    write_text_atomic(args.output, text)
+    write_output(args.output, text)
     print(
         f"{args.output}: {len(mission.items)} mission items, {len(mission.fence)} fence items, "
         f"{len(mission.rally)} rally points ({mission.firmware}, {mission.altitude_frame} altitude)"

@@ -102,9 +102,9 @@ def deg_to_e7(deg: float, *, limit: float = 180.0) -> int:
 
     Examples
     --------
-    >>> deg_to_e7(47.39774195)
+    >>> deg_to_e7(47.39774196)
     473977420
-    >>> deg_to_e7(-8.54559405)
+    >>> deg_to_e7(-8.54559406)  # int() would truncate to -85455940
     -85455941
     """
     if not math.isfinite(deg):

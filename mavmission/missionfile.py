@@ -28,6 +28,7 @@ __all__ = [
     "read_mission_file",
     "render_mission",
     "write_mission_file",
+    "write_output",
 ]
 
 PLAN_SUFFIXES = (".plan",)
@@ -114,9 +115,19 @@ def lost_in(path: str | os.PathLike[str], mission: Mission) -> list[str]:
     return notes
 
 
+def write_output(path: str | os.PathLike[str], text: str) -> None:
+    """Atomic write; an unwritable path is a :class:`MissionFileError` naming it."""
+    try:
+        write_text_atomic(path, text)
+    except OSError as exc:
+        raise MissionFileError(
+            f"{os.fspath(path)}: cannot write file: {exc.strerror or exc}"
+        ) from None
+
+
 def write_mission_file(path: str | os.PathLike[str], mission: Mission) -> None:
     """Write ``mission`` as .plan or WPL (by suffix), atomically."""
-    write_text_atomic(path, render_mission(path, mission))
+    write_output(path, render_mission(path, mission))
 
 
 def export_files(
@@ -144,5 +155,5 @@ def export_files(
     if geojson is not None:
         outputs.append((os.fspath(geojson), to_geojson(spec, path, mission)))
     for target, text in outputs:
-        write_text_atomic(target, text)
+        write_output(target, text)
     return [target for target, _ in outputs]

@@ -409,3 +409,12 @@ def test_px4_refusals_in_imported_files_are_warned() -> None:
     assert any("terrain" in w and "[1]" in w for w in px4.warnings)
     assert from_wpl(text, "mp.waypoints").warnings == ()
     assert from_plan(to_plan(DEMO_PX4), "ok.plan").warnings == ()
+
+
+def test_unwritable_output_is_an_input_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    src = tmp_path / "m.plan"
+    write_mission_file(src, DEMO_PX4)
+    assert main(["convert", str(src), str(tmp_path / "no" / "such" / "dir.waypoints")]) == 2
+    assert "cannot write file" in capsys.readouterr().err
