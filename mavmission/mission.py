@@ -125,15 +125,16 @@ def build_mission(
             "the climb or descent from the takeoff point to the first waypoint is not a "
             "planned segment"
         )
-    tx, ty = latlon(start, takeoff_alt)
+    # Take off straight up from home, land straight down from the last waypoint: the same
+    # degE7 position, whatever the altitude.
     items.append(
         MissionItem(
             seq=0,
             frame=frame,
             command=MavCmd.NAV_TAKEOFF,
             param4=_NAN,
-            x=tx,
-            y=ty,
+            x=home_x,
+            y=home_y,
             z=z_of(takeoff_alt),
         )
     )
@@ -175,7 +176,7 @@ def build_mission(
                 "check the RTL altitude or use end: land"
             )
     elif spec.mission.end == "land":
-        x, y = latlon(goal, 0.0)
+        x, y = items[-1].x, items[-1].y
         items.append(
             MissionItem(
                 seq=0,
