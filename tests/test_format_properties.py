@@ -1,13 +1,21 @@
-"""Property tests: any valid item list survives .plan and WPL round trips."""
+"""Property tests: valid item lists survive .plan and WPL round trips; mutated files either
+parse or fail with a MissionFileError naming the file (never another exception)."""
 
 from __future__ import annotations
 
+import contextlib
+import json
+from typing import Any
+
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mavmission.errors import MissionFileError
 from mavmission.items import Mission, MissionItem
 from mavmission.qgcplan import from_plan, to_plan
 from mavmission.wpl import from_wpl, to_wpl
+from tests.missionkit import mission_for
 
 params = st.floats(allow_nan=True, allow_infinity=False, width=32)
 lat_e7 = st.integers(-900_000_000, 900_000_000)
@@ -82,3 +90,75 @@ def test_wpl_text_round_trip_is_byte_identical(mission: Mission) -> None:
             b.y,
             b.autocontinue,
         )
+
+
+# --------------------------------------------------------------------------- fuzzing
+
+_GOOD = json.loads(to_plan(mission_for("ardupilot-orchard", "ardupilot", fence=True)))
+_GOOD_WPL = to_wpl(mission_for("ardupilot-orchard", "ardupilot", fence=False))
+
+json_values = st.recursive(
+    st.none()
+    | st.booleans()
+    | st.integers(-(2**40), 2**40)
+    | st.floats(allow_nan=False)
+    | st.text(max_size=5),
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner, max_size=3)
+    ),
+    max_leaves=8,
+)
+
+
+def _paths(node: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    out = [prefix]
+    if isinstance(node, dict):
+        for k, v in node.items():
+            out.extend(_paths(v, (*prefix, k)))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            out.extend(_paths(v, (*prefix, i)))
+    return out
+
+
+_ALL_PATHS = _paths(_GOOD)[1:]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(_ALL_PATHS), json_values, st.booleans())
+def test_mutated_plans_parse_or_fail_cleanly(
+    path: tuple[Any, ...], value: Any, delete: bool
+) -> None:
+    doc = json.loads(json.dumps(_GOOD))
+    node = doc
+    for key in path[:-1]:
+        node = node[key]
+    if delete:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    try:
+        from_plan(json.dumps(doc), "fuzz.plan")
+    except MissionFileError as exc:
+        assert str(exc).startswith("fuzz.plan")
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.integers(0, 7), st.integers(0, 12), st.text(alphabet="0123456789.-+eEnaif \t#x", max_size=8)
+)
+def test_mutated_wpl_parse_or_fail_cleanly(line: int, column: int, value: str) -> None:
+    lines = _GOOD_WPL.split("\n")
+    cols = lines[line].split("\t")
+    cols[min(column, len(cols) - 1)] = value
+    lines[line] = "\t".join(cols)
+    try:
+        from_wpl("\n".join(lines), "fuzz.waypoints")
+    except MissionFileError as exc:
+        assert str(exc).startswith("fuzz.waypoints")
+
+
+@pytest.mark.parametrize("cut", range(0, len(_GOOD_WPL), 37))
+def test_truncated_wpl_parses_or_fails_cleanly(cut: int) -> None:
+    with contextlib.suppress(MissionFileError):
+        from_wpl(_GOOD_WPL[:cut], "cut.waypoints")
