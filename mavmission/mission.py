@@ -24,7 +24,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from mavmission.geodesy import deg_to_e7, e7_to_deg, enu_to_geodetic
+from mavmission.geodesy import deg_to_e7, e7_to_deg, enu_to_geodetic, enu_to_geodetic_many
 from mavmission.items import Mission, MissionItem, MissionType
 from mavmission.mapfile import ALTITUDE_FRAMES, MapSpec
 from mavmission.mavlink_enums import GLOBAL_FRAMES, MavCmd, MavFrame
@@ -33,6 +33,7 @@ __all__ = [
     "FENCE_CAPACITY",
     "SPEED_TYPE_GROUND",
     "build_mission",
+    "flavour_warnings",
     "mission_frame",
     "planned_home",
     "retarget",
@@ -124,15 +125,16 @@ def build_mission(
             "the climb or descent from the takeoff point to the first waypoint is not a "
             "planned segment"
         )
-    tx, ty = latlon(start, takeoff_alt)
+    # Take off straight up from home, land straight down from the last waypoint: the same
+    # degE7 position, whatever the altitude.
     items.append(
         MissionItem(
             seq=0,
             frame=frame,
             command=MavCmd.NAV_TAKEOFF,
             param4=_NAN,
-            x=tx,
-            y=ty,
+            x=home_x,
+            y=home_y,
             z=z_of(takeoff_alt),
         )
     )
@@ -174,7 +176,7 @@ def build_mission(
                 "check the RTL altitude or use end: land"
             )
     elif spec.mission.end == "land":
-        x, y = latlon(goal, 0.0)
+        x, y = items[-1].x, items[-1].y
         items.append(
             MissionItem(
                 seq=0,
@@ -247,6 +249,62 @@ def retarget(mission: Mission, firmware: str) -> Mission:
     )
 
 
+#: Commands PX4 accepts in a global frame (``parse_mavlink_mission_item``); any other command
+#: must use MAV_FRAME_MISSION or PX4 answers MAV_MISSION_UNSUPPORTED.
+_PX4_GLOBAL_OK = frozenset(
+    {
+        16,
+        17,
+        18,
+        19,
+        21,
+        22,
+        31,
+        80,
+        84,
+        85,
+        195,
+        201,
+        211,
+        400,
+        4501,
+        5000,
+        5001,
+        5002,
+        5003,
+        5004,
+        5100,
+    }
+)
+_TERRAIN = frozenset({MavFrame.GLOBAL_TERRAIN_ALT, MavFrame.GLOBAL_TERRAIN_ALT_INT})
+
+
+def flavour_warnings(mission: Mission) -> tuple[str, ...]:
+    """What the flavour's autopilot is known to refuse in this (typically imported) mission.
+
+    PX4 rejects terrain frames (MAV_MISSION_UNSUPPORTED_FRAME) and commands without a
+    position sent in a global frame (MAV_MISSION_UNSUPPORTED), as Mission Planner writes
+    DO_CHANGE_SPEED. Items are reported, not changed.
+    """
+    if mission.firmware != "px4":
+        return ()
+    out = []
+    terrain = [it.seq for it in mission.items if it.frame in _TERRAIN]
+    if terrain:
+        out.append(f"PX4 rejects terrain-following frames; items {terrain} use one")
+    wrong = [
+        it.seq
+        for it in mission.items
+        if it.frame in GLOBAL_FRAMES and it.command not in _PX4_GLOBAL_OK
+    ]
+    if wrong:
+        out.append(
+            f"PX4 answers MAV_MISSION_UNSUPPORTED to items {wrong}: their commands take no "
+            "position and need frame 2 (MAV_FRAME_MISSION)"
+        )
+    return tuple(out)
+
+
 def planned_home(mission: Mission) -> tuple[float, float, float]:
     """Home for files: ``mission.home``, else ArduPilot's seq-0 item, else the first position.
 
@@ -255,11 +313,12 @@ def planned_home(mission: Mission) -> tuple[float, float, float]:
     """
     if mission.home is not None:
         return mission.home
-    candidates = mission.items if mission.firmware == "ardupilot" else ()
-    for it in (*candidates, *mission.items):
+    if mission.firmware == "ardupilot" and mission.items:
+        home = mission.items[0]
+        return (e7_to_deg(home.x), e7_to_deg(home.y), home.z)
+    for it in mission.items:
         if it.frame in GLOBAL_FRAMES:
-            alt = it.z if it is mission.items[0] and mission.firmware == "ardupilot" else 0.0
-            return (e7_to_deg(it.x), e7_to_deg(it.y), alt)
+            return (e7_to_deg(it.x), e7_to_deg(it.y), 0.0)
     return (0.0, 0.0, 0.0)
 
 
@@ -341,10 +400,12 @@ def _fence(
         )
     radii = spec.inflated_radii() if spec.obstacles else np.zeros(0)
     skip = set(skipped)
-    for ob, r in zip(spec.obstacles, radii, strict=True):
+    centers = spec.centers()
+    geo = enu_to_geodetic_many(centers[:, 0], centers[:, 1], np.zeros(len(radii)), origin)
+    for ob, r, (lat, lon, _) in zip(spec.obstacles, radii, geo, strict=True):
         if ob.index in skip:
             continue
-        x, y = vertex(ob.center[0], ob.center[1])
+        x, y = deg_to_e7(lat, limit=90.0), deg_to_e7(lon)
         out.append(
             MissionItem(
                 seq=0,

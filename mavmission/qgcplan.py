@@ -30,7 +30,7 @@ from mavmission.mavlink_enums import (
     file_frame,
     wire_frame,
 )
-from mavmission.mission import planned_home, retarget
+from mavmission.mission import flavour_warnings, planned_home, retarget
 
 __all__ = ["from_plan", "to_plan"]
 
@@ -422,8 +422,14 @@ def from_plan(text: str, source: str = "<plan>", *, firmware: str | None = None)
         altitude_frame=altitude_frame,
     )
     if firmware is not None and firmware != fw:
+        if firmware == "ardupilot" and home is None:
+            r.fail(
+                "mission.plannedHomePosition",
+                "converting to ArduPilot needs a planned home (it becomes item 0)",
+                home_raw,
+            )
         mission = retarget(mission, firmware)
-    return mission
+    return replace(mission, warnings=flavour_warnings(mission))
 
 
 def _item(
