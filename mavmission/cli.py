@@ -78,6 +78,145 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- link
 
 
+def _add_fake_autopilot(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "fake-autopilot",
+        help="run a loopback fake autopilot (PX4 or ArduPilot mission protocol) for tests",
+        description=(
+            "Run a fake autopilot on 127.0.0.1 that speaks the vehicle side of the MAVLink "
+            "mission protocol (mission, fence, rally), with seeded fault injection. Prints "
+            "one 'listening on ...' line when ready. See docs/fake-autopilot.md."
+        ),
+    )
+    p.add_argument(
+        "url",
+        metavar="URL",
+        help="udpin:127.0.0.1:PORT (listen; 0 = free port), udpout:127.0.0.1:PORT (send "
+        "first, like PX4 SITL) or tcpin:127.0.0.1:PORT",
+    )
+    p.add_argument("--flavour", choices=["px4", "ardupilot"], default="px4")
+    p.add_argument("--sysid", type=int, default=1, metavar="N", help="system id (default 1)")
+    p.add_argument(
+        "--capacity",
+        type=int,
+        metavar="N",
+        help="mission items the vehicle can hold (default PX4 65534, ArduPilot 724 incl. home)",
+    )
+    p.add_argument("--fence-capacity", type=int, default=64, metavar="N")
+    p.add_argument("--rally-capacity", type=int, default=32, metavar="N")
+    faults = p.add_argument_group("fault injection (both directions, seeded)")
+    faults.add_argument("--loss", type=float, default=0.0, metavar="P", help="drop probability")
+    faults.add_argument("--dup", type=float, default=0.0, metavar="P", help="duplicate prob.")
+    faults.add_argument("--reorder", type=float, default=0.0, metavar="P", help="reorder prob.")
+    faults.add_argument("--delay-ms", type=float, default=0.0, metavar="D", help="fixed delay")
+    faults.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument(
+        "--signing-key",
+        metavar="FILE",
+        help="MAVLink 2 signing: 64 hex digits or a passphrase (SHA-256, like MAVProxy); "
+        "unsigned packets are dropped",
+    )
+    p.add_argument("--store", metavar="FILE.json", help="save what the vehicle holds (atomic)")
+    p.add_argument("--timeout", type=float, metavar="S", help="stop by itself after S seconds")
+    hooks = p.add_argument_group("test hooks")
+    hooks.add_argument(
+        "--silent-after", type=int, metavar="K", help="stop answering after storing item K"
+    )
+    hooks.add_argument(
+        "--nack", metavar="RESULT", help="answer MISSION_COUNT with this MAV_MISSION_RESULT"
+    )
+    hooks.add_argument(
+        "--nack-seq", type=int, metavar="K", help="with --nack: NACK item K instead of COUNT"
+    )
+    hooks.add_argument(
+        "--early-ack", action="store_true", help="ACK ACCEPTED after half of the items"
+    )
+    hooks.add_argument(
+        "--unsupported-command",
+        type=int,
+        action="append",
+        default=[],
+        metavar="N",
+        help="refuse items with MAV_CMD N (MAV_MISSION_UNSUPPORTED); repeatable",
+    )
+    hooks.add_argument("--retry-interval", type=float, metavar="S", help="re-request interval")
+    hooks.add_argument("--max-retries", type=int, metavar="N", help="re-requests before giving up")
+    p.set_defaults(handler=_cmd_fake_autopilot)
+
+
+def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
+    import signal
+
+    from mavmission.errors import InputError
+    from mavmission.fakeautopilot import FakeAutopilot, load_signing_key, parse_fake_url
+    from mavmission.vehicle import mission_result_code
+
+    parse_fake_url(args.url)
+    for name in ("loss", "dup", "reorder"):
+        value = getattr(args, name)
+        if not 0.0 <= value <= 1.0:
+            raise InputError(f"--{name}: must be a probability in 0..1 (got {value})")
+    checks = [
+        ("--sysid", args.sysid, 1, 255),
+        ("--capacity", args.capacity, 0, 65535),
+        ("--fence-capacity", args.fence_capacity, 0, 65535),
+        ("--rally-capacity", args.rally_capacity, 0, 65535),
+    ]
+    for flag, value, low, high in checks:
+        if value is not None and not low <= value <= high:
+            raise InputError(f"{flag}: must be {low}..{high} (got {value})")
+    if args.delay_ms < 0:
+        raise InputError(f"--delay-ms: must be >= 0 (got {args.delay_ms})")
+    if args.timeout is not None and args.timeout <= 0:
+        raise InputError(f"--timeout: must be > 0 seconds (got {args.timeout})")
+    nack = None
+    if args.nack is not None:
+        try:
+            nack = mission_result_code(args.nack)
+        except ValueError as exc:
+            raise InputError(f"--nack: {exc}") from None
+    elif args.nack_seq is not None:
+        raise InputError("--nack-seq: needs --nack RESULT")
+    key = load_signing_key(args.signing_key) if args.signing_key else None
+    fake = FakeAutopilot(
+        flavour=args.flavour,
+        sysid=args.sysid,
+        capacity=args.capacity,
+        fence_capacity=args.fence_capacity,
+        rally_capacity=args.rally_capacity,
+        loss=args.loss,
+        dup=args.dup,
+        reorder=args.reorder,
+        delay_ms=args.delay_ms,
+        seed=args.seed,
+        signing_key=key,
+        store=args.store,
+        timeout_s=args.timeout,
+        silent_after=args.silent_after,
+        nack=nack,
+        nack_seq=args.nack_seq,
+        early_ack=args.early_ack,
+        unsupported_commands=args.unsupported_command,
+        retry_interval_s=args.retry_interval,
+        max_retries=args.max_retries,
+    )
+    try:
+        where = fake.start(args.url)
+    except OSError as exc:
+        raise InputError(f"fake-autopilot {args.url}: cannot open socket: {exc}") from None
+    previous = signal.signal(signal.SIGTERM, lambda *_: fake.request_stop())
+    try:
+        print(f"listening on {where} (client: {fake.url_for_client})", flush=True)
+        while not fake.wait(0.5):
+            pass
+    finally:
+        fake.stop()
+        signal.signal(signal.SIGTERM, previous)
+    if fake.error is not None:
+        raise fake.error
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- pipeline
 
 
@@ -85,6 +224,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_validate,
+    _add_fake_autopilot,
 ]
 
 
