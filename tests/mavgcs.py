@@ -191,3 +191,8 @@ def _item(msg: Any) -> MissionItem:
         z=msg.z,
         mission_type=msg.mission_type,
     )
+
+
+def same(a: list[MissionItem], b: list[MissionItem]) -> bool:
+    """Item lists equal field by field, NaN == NaN (plain == on NaN params is False)."""
+    return len(a) == len(b) and all(x.same_as(y) for x, y in zip(a, b, strict=True))

@@ -7,14 +7,10 @@ from collections.abc import Iterator
 import pytest
 
 from mavmission.fakeautopilot import FakeAutopilot
-from mavmission.items import MissionItem, MissionType
-from tests.mavgcs import Gcs, waypoint
+from mavmission.items import MissionType
+from tests.mavgcs import Gcs, same, waypoint
 
 TIMEOUT_S = 60.0
-
-
-def same(a: list[MissionItem], b: list[MissionItem]) -> bool:
-    return len(a) == len(b) and all(x.same_as(y) for x, y in zip(a, b, strict=True))
 
 
 @pytest.fixture
