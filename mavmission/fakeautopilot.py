@@ -298,6 +298,7 @@ class FakeAutopilot:
         self._sock = sock
         port = where.port if where.scheme == "udpout" else sock.getsockname()[1]
         self.url = FakeUrl(where.scheme, where.host, port)
+        self._save()
         self._thread = threading.Thread(target=self._run, name="fake-autopilot", daemon=True)
         self._thread.start()
         return self.url

@@ -97,9 +97,10 @@ class VehicleConfig:
     #: (5 s, like PX4's protocol timeout), 8 ArduPilot (8 s, like ArduPilot's upload timeout).
     max_retries: int | None = None
     #: A duplicate of an item already stored makes the PX4 flavour re-request the expected
-    #: item at once (the ground station's resend says "I heard no request"), but no more
-    #: often than this, so duplicates cannot start an echo of requests and items.
-    rerequest_gap_s: float = 0.02
+    #: item at once (the ground station's resend says "I heard no request"), but only when
+    #: the last request is older than this and than the measured round trip, so that
+    #: injected duplicates cannot start an echo of requests and items.
+    rerequest_gap_s: float = 0.01
     home: tuple[float, float, float] = (47.397742, 8.545594, 488.0)
     #: Test hook: after storing the item with this seq, never answer the mission protocol
     #: again (heartbeats go on).
@@ -158,6 +159,8 @@ class _Upload:
     next_retry: float = 0.0
     retries: int = 0
     last_request_at: float = -math.inf
+    #: Smoothed request -> item round trip (seconds), for the duplicate re-request gap.
+    srtt: float = 0.0
 
 
 def item_from_message(msg: Message) -> MissionItem:
@@ -366,7 +369,8 @@ class Vehicle:
                 out.append(
                     self._ack(partner, mavlink2.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
                 )
-            if not self.is_ardupilot and now - up.last_request_at >= self.config.rerequest_gap_s:
+            gap = max(self.config.rerequest_gap_s, 1.5 * up.srtt)
+            if not self.is_ardupilot and now - up.last_request_at >= gap:
                 self.stats["rerequests"] += 1
                 out.append(self._request(up, now))
             return out
@@ -375,6 +379,9 @@ class Vehicle:
             result, text = refusal
             return self._fail(up, result, text)
         self.stats["items_received"] += 1
+        sample = now - up.last_request_at
+        if 0 <= sample < self.config.interval_s:
+            up.srtt = sample if up.srtt == 0.0 else 0.875 * up.srtt + 0.125 * sample
         if up.in_place:
             lst = self._lists[up.mission_type]
             if item.seq < len(lst):

@@ -162,13 +162,14 @@ class Gcs:
         items: list[MissionItem] = []
         while len(items) < count and time.monotonic() < deadline:
             self.mav.mission_request_int_send(self.target, 1, len(items), mission_type)
-            msg = self.recv(["MISSION_ITEM_INT", "MISSION_ACK"], resend_s)
-            if msg is None:
-                continue
-            if msg.get_type() == "MISSION_ACK":
-                return None
-            if msg.seq == len(items) and msg.mission_type == mission_type:
-                items.append(_item(msg))
+            wait_until = time.monotonic() + resend_s
+            while (left := wait_until - time.monotonic()) > 0:  # duplicates do not re-request
+                msg = self.recv(["MISSION_ITEM_INT", "MISSION_ACK"], left)
+                if msg is not None and msg.get_type() == "MISSION_ACK":
+                    return None
+                if msg is not None and msg.seq == len(items) and msg.mission_type == mission_type:
+                    items.append(_item(msg))
+                    break
         if len(items) < count:
             return None
         self.mav.mission_ack_send(self.target, 1, 0, mission_type)

@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+import random
+import re
+import socket
+import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
+from pymavlink.dialects.v20 import common as mavlink2
 
-from mavmission.fakeautopilot import FakeAutopilot
+from mavmission.errors import ConnectionStringError, InputError, MissionFileError
+from mavmission.fakeautopilot import FakeAutopilot, load_signing_key, read_store
+from mavmission.faults import FaultSpec
 from mavmission.items import MissionType
 from tests.mavgcs import Gcs, same, waypoint
 
@@ -47,3 +57,207 @@ def test_upload_then_download_each_type(flavour: str, mission_type: MissionType)
             for t in MissionType:  # the three lists are independent
                 if t != mission_type:
                     assert fake.stored(t) == []
+
+
+def test_start_on_port_zero_reports_the_bound_port(px4: FakeAutopilot) -> None:
+    assert px4.url is not None and px4.url.scheme == "udpin"
+    assert px4.port > 0
+    assert px4.url_for_client == f"udpout:127.0.0.1:{px4.port}"
+
+
+@pytest.mark.parametrize(
+    "url",
+    ["udpin:0.0.0.0:0", "udpin:192.168.1.5:14550", "tcpin:example.com:5760", "serial:/dev/tty0"],
+)
+def test_refuses_non_loopback_and_bad_urls(url: str) -> None:
+    fake = FakeAutopilot(timeout_s=5)
+    with pytest.raises(ConnectionStringError, match=re.escape(url)):
+        fake.start(url)
+    fake.stop()
+
+
+def test_nack_no_space_over_the_wire() -> None:
+    with FakeAutopilot(capacity=5, timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        with Gcs(fake.url_for_client) as gcs:
+            assert gcs.hello() is not None
+            ack, requested = gcs.upload([waypoint(i) for i in range(6)])
+            assert ack is not None and ack.type == 4 and requested == []
+            text = gcs.recv(["STATUSTEXT"], 2.0)
+            assert text is not None and "Only 5 items" in text.text
+
+
+def test_second_gcs_gets_denied_over_the_wire() -> None:
+    with FakeAutopilot(timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        with Gcs(fake.url_for_client) as first, Gcs(fake.url_for_client, sysid=250) as second:
+            assert first.hello() is not None and second.hello() is not None
+            first.mav.mission_count_send(1, 1, 3, 0)
+            assert first.recv(["MISSION_REQUEST_INT"], 2.0) is not None
+            second.mav.mission_count_send(1, 1, 2, 0)
+            ack = second.recv(["MISSION_ACK"], 2.0)
+            assert ack is not None and ack.type == 14
+            assert ack.target_system == 250
+
+
+def test_unsupported_command_and_early_ack_over_the_wire() -> None:
+    with FakeAutopilot(unsupported_commands=[201], timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        with Gcs(fake.url_for_client) as gcs:
+            assert gcs.hello() is not None
+            items = [waypoint(0), waypoint(1), waypoint(2, command=201)]
+            ack, requested = gcs.upload(items)
+            assert ack is not None and ack.type == 3 and requested == [0, 1, 2]
+            assert fake.stored() == []
+    with FakeAutopilot(early_ack=True, timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        with Gcs(fake.url_for_client) as gcs:
+            assert gcs.hello() is not None
+            ack, requested = gcs.upload([waypoint(i) for i in range(10)])
+            assert ack is not None and ack.type == 0 and requested == [0, 1, 2, 3, 4]
+
+
+def test_silent_after_k_goes_quiet_but_keeps_heartbeat() -> None:
+    with FakeAutopilot(silent_after=3, heartbeat_interval_s=0.2, timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        with Gcs(fake.url_for_client) as gcs:
+            assert gcs.hello() is not None
+            ack, requested = gcs.upload([waypoint(i) for i in range(8)], timeout=1.0)
+            assert ack is None and requested == [0, 1, 2, 3]
+            assert gcs.recv(["HEARTBEAT"], 2.0) is not None
+
+
+def test_lossy_upload_and_download_complete() -> None:
+    items = [waypoint(i) for i in range(100)]
+    with FakeAutopilot(loss=0.2, dup=0.1, reorder=0.1, seed=7, timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        with Gcs(fake.url_for_client) as gcs:
+            assert gcs.hello() is not None
+            ack, _ = gcs.upload(items, timeout=40)
+            # the final ACK itself may be lost: the stored mission is what counts
+            fake.wait_for(lambda f: f.vehicle_stats["uploads_accepted"] > 0, 5.0)
+            assert same(fake.stored(), items), ack
+            got = gcs.download(timeout=40)
+            assert got is not None and same(got, items)
+        assert fake.vehicle_stats["rerequests"] > 0  # there was loss to recover from
+
+
+def test_fault_injection_is_reproducible_by_seed() -> None:
+    def decisions(seed: int) -> list[int]:
+        line = FaultSpec(loss=0.3, dup=0.2, reorder=0.2, seed=seed).line("x")
+        for i in range(200):
+            line.submit(i, 0.0)
+        return [p for p in line.due(1.0)]
+
+    assert decisions(3) == decisions(3)
+    assert decisions(3) != decisions(4)
+    got = decisions(3)
+    assert 100 < len(got) < 200 and len(set(got)) < len(got)  # lost some, duplicated some
+    assert got != sorted(got)  # reordered some
+
+
+def test_garbage_truncated_and_other_sysid_do_not_crash_it(px4: FakeAutopilot) -> None:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.settimeout(2.0)
+    try:
+        mav = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+        good = mavlink2.MAVLink_mission_request_list_message(1, 1, 0).pack(mav)
+        other = mavlink2.MAVLink_mission_count_message(7, 1, 3, 0).pack(mav)
+        rng = random.Random(1)
+        junk = [bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300))) for _ in range(50)]
+        junk += [b"\xfd", b"\xfd\xff", good[:7], good[:-1], b"\xfe\x05" + bytes(3), other]
+        junk += [bytes([0xFD]) + good[1:-2] + b"\x00\x00"]  # bad CRC
+        for data in junk:
+            sock.sendto(data, ("127.0.0.1", px4.port))
+        sock.sendto(good, ("127.0.0.1", px4.port))
+        parser = mavlink2.MAVLink(None)
+        deadline = time.monotonic() + 5
+        count = None
+        while count is None and time.monotonic() < deadline:
+            data = sock.recv(1024)
+            for msg in parser.parse_buffer(data) or []:
+                if msg.get_type() == "MISSION_COUNT":
+                    count = msg.count
+        assert count == 0  # the good request after the garbage was still answered
+        assert px4.running
+        assert px4.stats["bad_data"] > 0 and px4.stats["other_sysid"] == 1
+        assert not px4.vehicle_stats["uploads_accepted"]
+    finally:
+        sock.close()
+
+
+def test_signing_drops_unsigned_and_accepts_signed() -> None:
+    key = hashlib.sha256(b"correct horse").digest()
+    with FakeAutopilot(signing_key=key, timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        with Gcs(fake.url_for_client) as unsigned:
+            unsigned.mav.mission_request_list_send(1, 1, 0)
+            assert unsigned.recv(["MISSION_COUNT", "HEARTBEAT"], 1.0) is None
+            fake.wait_for(lambda f: f.stats["unsigned_dropped"] > 0, 2.0)
+            assert fake.stats["unsigned_dropped"] >= 1 and fake.stats["packets_in"] == 0
+        with Gcs(fake.url_for_client, signing_key=key) as signed:
+            assert signed.hello() is not None
+            ack, _ = signed.upload([waypoint(i) for i in range(4)])
+            assert ack is not None and ack.type == 0
+            assert signed.conn.mav.signing.goodsig_count > 0  # the fake signs its packets too
+        with Gcs(fake.url_for_client, signing_key=bytes(32)) as wrong:
+            wrong.mav.mission_request_list_send(1, 1, 0)
+            assert wrong.recv(["MISSION_COUNT"], 1.0) is None
+
+
+def test_load_signing_key_hex_and_passphrase(tmp_path: Path) -> None:
+    hexkey = tmp_path / "hex.key"
+    hexkey.write_text("ab" * 32 + "\n")
+    assert load_signing_key(hexkey) == bytes([0xAB]) * 32
+    phrase = tmp_path / "phrase.key"
+    phrase.write_text("my secret passphrase\n")
+    assert load_signing_key(phrase) == hashlib.sha256(b"my secret passphrase").digest()
+    empty = tmp_path / "empty.key"
+    empty.write_text("\n")
+    with pytest.raises(InputError, match="empty"):
+        load_signing_key(empty)
+
+
+def test_tcpin_upload() -> None:
+    with FakeAutopilot(timeout_s=TIMEOUT_S) as fake:
+        fake.start("tcpin:127.0.0.1:0")
+        assert fake.url_for_client.startswith("tcp:127.0.0.1:")
+        with Gcs(fake.url_for_client) as gcs:
+            assert gcs.hello() is not None
+            items = [waypoint(i, 2) for i in range(5)]
+            ack, _ = gcs.upload(items, 2)
+            assert ack is not None and ack.type == 0 and same(fake.stored(2), items)
+
+
+def test_udpout_sends_first() -> None:
+    with Gcs("udpin:127.0.0.1:0") as gcs:
+        port = gcs.conn.port.getsockname()[1]
+        with FakeAutopilot(timeout_s=TIMEOUT_S) as fake:
+            fake.start(f"udpout:127.0.0.1:{port}")
+            assert fake.url_for_client == f"udpin:127.0.0.1:{port}"
+            hb = gcs.recv(["HEARTBEAT"], 3.0)  # the fake spoke first
+            assert hb is not None and hb.get_srcSystem() == 1
+            ack, _ = gcs.upload([waypoint(0)])
+            assert ack is not None and ack.type == 0
+
+
+def test_store_json_is_written_and_reloaded(tmp_path: Path) -> None:
+    store = tmp_path / "missions.json"
+    items = [waypoint(i) for i in range(3)]
+    with FakeAutopilot(store=store, timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        assert store.exists()  # written at start, then on every change
+        with Gcs(fake.url_for_client) as gcs:
+            assert gcs.hello() is not None
+            gcs.upload(items)
+            gcs.upload([waypoint(0, 1)], 1)
+    data = json.loads(store.read_text())
+    assert data["format"] == "mavmission-fake-store" and data["flavour"] == "px4"
+    assert data["mission"][0]["param4"] is None  # NaN is stored as null
+    held = read_store(store)
+    assert same(held[0], items) and len(held[1]) == 1 and held[2] == []
+    with FakeAutopilot(store=store, timeout_s=TIMEOUT_S) as again:
+        assert same(again.stored(), items)  # a restarted fake still holds its mission
+    store.write_text('{"format": "mavmission-fake-store", "mission": [{"seq": "x"}]}')
+    with pytest.raises(MissionFileError, match=r"mission\[0\]"):
+        read_store(store)

@@ -166,14 +166,20 @@ def test_ardupilot_nacks_a_duplicate_with_invalid_sequence() -> None:
 
 
 def test_px4_duplicate_rerequests_the_expected_item_but_not_in_an_echo() -> None:
-    v = Vehicle(VehicleConfig(rerequest_gap_s=0.02))
-    items = [waypoint(i) for i in range(3)]
-    v.handle(count(3), 0.0)
-    assert requests(v.handle(item_msg(items[0]), 1.0)) == [1]
+    v = Vehicle(VehicleConfig(rerequest_gap_s=0.01))
+    items = [waypoint(i) for i in range(4)]
+    v.handle(count(4), 0.0)
+    assert requests(v.handle(item_msg(items[0]), 0.004)) == [1]
     # an immediate duplicate (injected dup) must not double the request stream
-    assert v.handle(item_msg(items[0]), 1.001) == []
+    assert v.handle(item_msg(items[0]), 0.005) == []
     # the GCS resends after silence: its request for 1 was lost, ask again now
-    assert requests(v.handle(item_msg(items[0]), 1.1)) == [1]
+    assert requests(v.handle(item_msg(items[0]), 0.1)) == [1]
+    # on a slow link (round trip 0.2 s) a duplicate 0.1 s later is an echo, not a resend
+    slow = Vehicle(VehicleConfig(rerequest_gap_s=0.01))
+    slow.handle(count(4), 0.0)
+    assert requests(slow.handle(item_msg(items[0]), 0.2)) == [1]
+    assert slow.handle(item_msg(items[0]), 0.3) == []
+    assert requests(slow.handle(item_msg(items[0]), 0.55)) == [1]
 
 
 def test_retries_then_gives_up_with_operation_cancelled() -> None:
