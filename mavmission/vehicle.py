@@ -18,7 +18,7 @@ ArduPilot does.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink2
@@ -223,12 +223,18 @@ class Vehicle:
         return list(self._lists[MissionType(mission_type)])
 
     def downloadable(self, mission_type: int = MissionType.MISSION) -> list[MissionItem]:
-        """What a download returns: ArduPilot answers seq 0 of the mission with home."""
+        """What a download returns: ArduPilot answers seq 0 of the mission with home.
+
+        The mission's ``current`` flag marks the current item (SET_CURRENT), as on both
+        autopilots; fence and rally items keep the flag they were sent with.
+        """
         items = list(self._lists[MissionType(mission_type)])
-        if self.is_ardupilot and mission_type == MissionType.MISSION:
+        if mission_type != MissionType.MISSION:
+            return items
+        if self.is_ardupilot:
             home = self.home_item()
             items = [home, *items[1:]] if items else [home]
-        return items
+        return [replace(i, current=1 if i.seq == self.current_seq else 0) for i in items]
 
     def home_item(self) -> MissionItem:
         lat, lon, alt = self.config.home
@@ -470,7 +476,7 @@ class Vehicle:
                 item.seq,
                 item.frame,
                 item.command,
-                self._current_flag(item),
+                item.current,
                 item.autocontinue,
                 item.param1,
                 item.param2,
@@ -483,12 +489,6 @@ class Vehicle:
             )
         ]
 
-    def _current_flag(self, item: MissionItem) -> int:
-        """The mission's current flag follows SET_CURRENT (PX4/ArduPilot); fence/rally as sent."""
-        if item.mission_type == MissionType.MISSION:
-            return 1 if item.seq == self.current_seq else 0
-        return item.current
-
     def _legacy_item(self, partner: Partner, item: MissionItem) -> list[Message]:
         """Both autopilots answer the deprecated MISSION_REQUEST with a float MISSION_ITEM."""
         scale = 1e-7 if item.frame in _GLOBAL_FRAMES else 1e-4 if item.frame in _LOCAL_FRAMES else 1
@@ -499,7 +499,7 @@ class Vehicle:
                 item.seq,
                 item.frame,
                 item.command,
-                self._current_flag(item),
+                item.current,
                 item.autocontinue,
                 item.param1,
                 item.param2,

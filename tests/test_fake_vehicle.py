@@ -93,14 +93,15 @@ def test_clean_upload_is_vehicle_driven_and_acked() -> None:
 
 def test_ardupilot_requests_with_legacy_message_and_serves_home_at_zero() -> None:
     v = Vehicle(VehicleConfig(flavour="ardupilot", home=(-35.36, 149.16, 584.0)))
-    assert v.downloadable() == [v.home_item()]
+    assert [d.same_as(v.home_item(), ignore_current=True) for d in v.downloadable()] == [True]
     out = v.handle(count(3), 0.0)
     assert kinds(out) == ["MISSION_REQUEST"]
     items = [waypoint(i) for i in range(3)]
     assert acks(upload(v, items)) == [0]
     assert same(v.stored(), items)  # seq 0 stored as sent ...
     down = v.downloadable()
-    assert down[0] == v.home_item() and down[0].x == -353600000  # ... but read back as home
+    assert down[0].same_as(v.home_item(), ignore_current=True)  # ... but read back as home
+    assert down[0].x == -353600000
     assert same(down[1:], items[1:])
 
 
