@@ -8,8 +8,12 @@ simple resend-on-silence loop so that it also works through injected loss.
 from __future__ import annotations
 
 import math
+import os
 import time
 from typing import Any
+
+# pymavlink speaks MAVLink 1 unless told otherwise; fence, rally and signing need MAVLink 2.
+os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil
 
