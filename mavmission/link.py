@@ -1,0 +1,758 @@
+"""The MAVLink transport of the ground-station side: the only client-side pymavlink import.
+
+:func:`connect` parses a pymavlink/MAVProxy connection string, opens it, sends a GCS
+HEARTBEAT about once a second and waits for the autopilot's HEARTBEAT. :func:`upload_mission`,
+:func:`download_mission`, :func:`clear_mission` and :func:`set_current` then drive the sans-IO
+operations of :mod:`mavmission.protocol` over it. The library never prints: progress goes to
+an optional callback, vehicle STATUSTEXT into the reports.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import struct
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, suppress
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from mavmission.errors import (
+    ConnectionStringError,
+    HeartbeatTimeout,
+    InputError,
+    LinkError,
+    MissionRejected,
+    TransferTimeout,
+    VerificationError,
+)
+from mavmission.items import Mission, MissionItem, MissionType
+from mavmission.protocol import (
+    ALL_TYPES,
+    Ack,
+    ClearAll,
+    ClearOp,
+    Count,
+    Current,
+    DownloadOp,
+    Item,
+    Message,
+    Operation,
+    OpState,
+    Request,
+    RequestList,
+    SetCurrent,
+    SetCurrentOp,
+    Timing,
+    UploadOp,
+    type_name,
+)
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # MAVLINK20 must be set first
+
+if mavutil.mavlink.WIRE_PROTOCOL_VERSION != "2.0":  # imported earlier without MAVLINK20
+    os.environ["MAVLINK20"] = "1"
+    mavutil.set_dialect("common")
+
+__all__ = [
+    "DEFAULT_SOURCE_COMPONENT",
+    "DEFAULT_SOURCE_SYSTEM",
+    "Connection",
+    "Endpoint",
+    "ListReport",
+    "ProgressCallback",
+    "UploadReport",
+    "clear_mission",
+    "compare_lists",
+    "connect",
+    "download_mission",
+    "load_signing_key",
+    "parse_url",
+    "set_current",
+    "upload_mission",
+]
+
+#: Our system id: not 255, which QGC and MAVProxy use, so both can talk to one vehicle.
+DEFAULT_SOURCE_SYSTEM = 245
+#: MAV_COMP_ID_MISSIONPLANNER.
+DEFAULT_SOURCE_COMPONENT = 190
+
+MAV_TYPE_GCS = 6
+MAV_AUTOPILOT_INVALID = 8
+MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+MAV_AUTOPILOT_PX4 = 12
+MAV_STATE_ACTIVE = 4
+IFLAG_SIGNED = 0x01
+
+#: (phase, done, total), e.g. ("upload mission", 41, 100).
+ProgressCallback = Callable[[str, int, int], None]
+
+
+# --------------------------------------------------------------------------- URLs
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """A parsed connection string; ``pymavlink`` is what mavutil gets."""
+
+    url: str
+    kind: str  # udpin, udpout, tcp, tcpin, serial
+    host: str = ""
+    port: int = 0
+    device: str = ""
+    baud: int = 57600
+
+    @property
+    def pymavlink(self) -> str:
+        if self.kind == "serial":
+            return self.device
+        return f"{self.kind}:{self.host}:{self.port}"
+
+    @property
+    def listens(self) -> bool:
+        return self.kind in ("udpin", "tcpin")
+
+
+_SCHEMES = {"udp": "udpin", "udpin": "udpin", "udpout": "udpout", "tcp": "tcp", "tcpin": "tcpin"}
+_USAGE = (
+    "expected udp:HOST:PORT or udpin:HOST:PORT (listen), udpout:HOST:PORT, tcp:HOST:PORT, "
+    "tcpin:HOST:PORT, or a serial DEVICE[,BAUD] such as /dev/ttyACM0,57600"
+)
+
+
+def parse_url(url: str) -> Endpoint:
+    """Parse a pymavlink/MAVProxy connection string; raise ConnectionStringError if bad.
+
+    >>> parse_url("udpin:127.0.0.1:14550").pymavlink
+    'udpin:127.0.0.1:14550'
+    >>> parse_url("/dev/ttyUSB0,921600").baud
+    921600
+    """
+    text = url.strip()
+    if not text:
+        raise ConnectionStringError(f"connection string is empty; {_USAGE}")
+    match = re.fullmatch(r"([A-Za-z]+)://(.*)", text)
+    if match:
+        scheme, rest = match.group(1).lower(), match.group(2)
+        hint = {"udp": "udpin", "udpin": "udpin", "tcp": "tcp", "udpout": "udpout"}.get(scheme)
+        suggestion = f" (did you mean {hint}:{rest}?)" if hint else ""
+        raise ConnectionStringError(
+            f"connection string {url!r}: MAVSDK-style '//' URLs are not accepted{suggestion}; "
+            f"{_USAGE}"
+        )
+    head, sep, rest = text.partition(":")
+    if sep and head.lower() in _SCHEMES:
+        kind = _SCHEMES[head.lower()]
+        host, sep2, port_text = rest.rpartition(":")
+        if not sep2 or not host:
+            raise ConnectionStringError(
+                f"connection string {url!r}: {kind} needs HOST:PORT; {_USAGE}"
+            )
+        if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
+            raise ConnectionStringError(
+                f"connection string {url!r}: port must be a number 1-65535 (got {port_text!r})"
+            )
+        return Endpoint(url=text, kind=kind, host=host, port=int(port_text))
+    if sep and head.lower() not in ("com",) and not head.startswith("/") and len(head) > 1:
+        raise ConnectionStringError(f"connection string {url!r}: unknown scheme {head!r}; {_USAGE}")
+    device, comma, baud_text = text.partition(",")
+    if not device:
+        raise ConnectionStringError(f"connection string {url!r}: missing serial device; {_USAGE}")
+    baud = 57600
+    if comma:
+        if not baud_text.isdigit() or int(baud_text) <= 0:
+            raise ConnectionStringError(
+                f"connection string {url!r}: baud rate must be a positive number "
+                f"(got {baud_text!r})"
+            )
+        baud = int(baud_text)
+    if not (device.startswith("/") or re.fullmatch(r"(?i)com\d+", device)):
+        raise ConnectionStringError(
+            f"connection string {url!r}: {device!r} is neither a known scheme nor a serial "
+            f"device path; {_USAGE}"
+        )
+    return Endpoint(url=text, kind="serial", device=device, baud=baud)
+
+
+def load_signing_key(path: str | os.PathLike[str]) -> bytes:
+    """Read a MAVLink 2 signing key: 64 hex digits, or a passphrase hashed with SHA-256.
+
+    The passphrase rule is MAVProxy's ``signing setup PASSPHRASE``.
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8").strip()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"signing key file {os.fspath(path)}: cannot read it ({exc})") from exc
+    if not text:
+        raise InputError(
+            f"signing key file {os.fspath(path)}: empty; expected 64 hex digits or a passphrase"
+        )
+    if re.fullmatch(r"[0-9a-fA-F]{64}", text):
+        return bytes.fromhex(text)
+    return hashlib.sha256(text.encode("utf-8")).digest()
+
+
+# --------------------------------------------------------------------------- reports
+
+
+@dataclass(frozen=True)
+class ListReport:
+    """How the transfer of one list went."""
+
+    mission_type: int
+    count: int
+    seconds: float
+    resends: int
+    #: The final MISSION_ACK never came; the read-back decided.
+    ack_lost: bool = False
+    verified: bool = False
+    invalid_sequence_acks: int = 0
+    legacy_requests: int = 0
+
+
+@dataclass(frozen=True)
+class UploadReport:
+    """What :func:`upload_mission` did; raised errors mean nothing here is a success."""
+
+    url: str
+    target_system: int
+    target_component: int
+    firmware: str
+    lists: tuple[ListReport, ...]
+    seconds: float
+    statustext: tuple[str, ...] = ()
+
+    @property
+    def items(self) -> int:
+        return sum(r.count for r in self.lists)
+
+
+# --------------------------------------------------------------------------- connection
+
+
+def _f32(value: float) -> float:
+    return float(struct.unpack("<f", struct.pack("<f", value))[0])
+
+
+def _mav_name(enum: str, value: int) -> str:
+    entry = mavutil.mavlink.enums.get(enum, {}).get(value)
+    return f"{value} ({entry.name})" if entry is not None else str(value)
+
+
+class Connection:
+    """One open MAVLink link to one vehicle. Use :func:`connect` to get one."""
+
+    def __init__(
+        self,
+        url: str,
+        *,
+        signing_key: bytes | None = None,
+        source_system: int = DEFAULT_SOURCE_SYSTEM,
+        source_component: int = DEFAULT_SOURCE_COMPONENT,
+        heartbeat_interval_s: float = 1.0,
+    ) -> None:
+        self.endpoint = parse_url(url)
+        self.url = self.endpoint.url
+        self.source_system = source_system
+        self.source_component = source_component
+        self.heartbeat_interval_s = heartbeat_interval_s
+        self.signing = signing_key is not None
+        self.target_system = 0
+        self.target_component = 0
+        self.autopilot = MAV_AUTOPILOT_INVALID
+        self.vehicle_signs = False
+        self.statustext: list[str] = []
+        self.rejected_unsigned = 0
+        self.dropped = 0  # garbage, truncated frames, messages not meant for us
+        self._heard: dict[tuple[int, int, str], int] = {}
+        self._next_heartbeat = 0.0
+        try:
+            self.master: Any = mavutil.mavlink_connection(
+                self.endpoint.pymavlink,
+                baud=self.endpoint.baud,
+                source_system=source_system,
+                source_component=source_component,
+                autoreconnect=False,
+                retries=1,
+            )
+        except (OSError, ValueError) as exc:
+            raise LinkError(f"cannot open {self.url}: {exc}") from exc
+        if signing_key is not None:
+            if len(signing_key) != 32:
+                raise InputError(f"signing key must be 32 bytes (got {len(signing_key)})")
+            self.master.setup_signing(
+                signing_key, sign_outgoing=True, allow_unsigned_callback=self._reject_unsigned
+            )
+
+    def _reject_unsigned(self, _mav: Any, _msg_id: int) -> bool:
+        self.rejected_unsigned += 1
+        return False
+
+    @property
+    def firmware(self) -> str:
+        """``ardupilot`` (home at seq 0) or ``px4`` for everything else."""
+        return "ardupilot" if self.autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA else "px4"
+
+    def close(self) -> None:
+        with suppress(OSError):
+            self.master.close()
+
+    # -- raw I/O
+
+    def heartbeat_if_due(self) -> None:
+        now = time.monotonic()
+        if now >= self._next_heartbeat:
+            self._next_heartbeat = now + self.heartbeat_interval_s
+            self._send_raw(
+                lambda mav: mav.heartbeat_send(
+                    MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, 0, 0, MAV_STATE_ACTIVE
+                )
+            )
+
+    def _send_raw(self, fn: Callable[[Any], None]) -> None:
+        with suppress(OSError):  # a datagram that cannot leave is lost; timers recover
+            fn(self.master.mav)
+
+    def send(self, msg: Message) -> None:
+        """Encode one protocol message for the target vehicle."""
+        ts, tc = self.target_system, self.target_component
+        if isinstance(msg, Item):
+            i = msg.item
+            self._send_raw(
+                lambda mav: mav.mission_item_int_send(
+                    ts, tc, i.seq, i.frame, i.command, i.current, i.autocontinue,
+                    i.param1, i.param2, i.param3, i.param4, i.x, i.y, i.z, i.mission_type,
+                )
+            )  # fmt: skip
+        elif isinstance(msg, Count):
+            self._send_raw(lambda mav: mav.mission_count_send(ts, tc, msg.count, msg.mission_type))
+        elif isinstance(msg, Request):
+            self._send_raw(
+                lambda mav: mav.mission_request_int_send(ts, tc, msg.seq, msg.mission_type)
+            )
+        elif isinstance(msg, Ack):
+            self._send_raw(lambda mav: mav.mission_ack_send(ts, tc, msg.result, msg.mission_type))
+        elif isinstance(msg, RequestList):
+            self._send_raw(lambda mav: mav.mission_request_list_send(ts, tc, msg.mission_type))
+        elif isinstance(msg, ClearAll):
+            self._send_raw(lambda mav: mav.mission_clear_all_send(ts, tc, msg.mission_type))
+        elif isinstance(msg, SetCurrent):
+            self._send_raw(lambda mav: mav.mission_set_current_send(ts, tc, msg.seq))
+
+    def _recv_raw(self, timeout_s: float) -> Any:
+        try:
+            return self.master.recv_match(blocking=True, timeout=max(0.0, timeout_s))
+        except (mavutil.mavlink.MAVError, struct.error, ValueError, IndexError, TypeError):
+            self.dropped += 1
+            return None
+
+    def _note(self, raw: Any) -> None:
+        key = (raw.get_srcSystem(), raw.get_srcComponent(), raw.get_type())
+        self._heard[key] = self._heard.get(key, 0) + 1
+
+    def _for_us(self, raw: Any) -> bool:
+        if raw.get_srcSystem() != self.target_system:
+            return False
+        ts = getattr(raw, "target_system", 0)
+        tc = getattr(raw, "target_component", 0)
+        if ts not in (0, self.source_system):
+            return False
+        return tc in (0, self.source_component)
+
+    def receive(self, timeout_s: float) -> Message | None:
+        """Wait up to ``timeout_s`` for one message meant for us, as a protocol message."""
+        raw = self._recv_raw(timeout_s)
+        if raw is None:
+            return None
+        kind = raw.get_type()
+        if kind in ("BAD_DATA", "UNKNOWN") or kind.startswith("UNKNOWN"):
+            self.dropped += 1
+            return None
+        self._note(raw)
+        if not self._for_us(raw):
+            return None
+        try:
+            return self._convert(raw, kind)
+        except (AttributeError, ValueError, TypeError):
+            self.dropped += 1
+            return None
+
+    def _convert(self, raw: Any, kind: str) -> Message | None:
+        mission_type = int(getattr(raw, "mission_type", 0))
+        if kind == "MISSION_REQUEST_INT":
+            return Request(int(raw.seq), mission_type)
+        if kind == "MISSION_REQUEST":
+            return Request(int(raw.seq), mission_type, legacy=True)
+        if kind == "MISSION_COUNT":
+            return Count(int(raw.count), mission_type, int(getattr(raw, "opaque_id", 0)))
+        if kind == "MISSION_ACK":
+            return Ack(int(raw.type), mission_type, int(getattr(raw, "opaque_id", 0)))
+        if kind == "MISSION_ITEM_INT":
+            return Item(
+                MissionItem(
+                    seq=int(raw.seq),
+                    frame=int(raw.frame),
+                    command=int(raw.command),
+                    current=int(raw.current),
+                    autocontinue=int(raw.autocontinue),
+                    param1=float(raw.param1),
+                    param2=float(raw.param2),
+                    param3=float(raw.param3),
+                    param4=float(raw.param4),
+                    x=int(raw.x),
+                    y=int(raw.y),
+                    z=float(raw.z),
+                    mission_type=mission_type,
+                )
+            )
+        if kind == "MISSION_CURRENT":
+            return Current(int(raw.seq))
+        if kind == "STATUSTEXT":
+            text = raw.text
+            if isinstance(text, bytes):
+                text = text.decode("utf-8", "replace")
+            self.statustext.append(str(text).rstrip("\x00"))
+        return None
+
+    # -- heartbeat
+
+    def wait_heartbeat(
+        self,
+        timeout_s: float = 10.0,
+        *,
+        target_system: int | None = None,
+        target_component: int | None = None,
+    ) -> None:
+        """Wait for an autopilot HEARTBEAT; pick the target ids from it unless overridden."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            self.heartbeat_if_due()
+            now = time.monotonic()
+            if now >= deadline:
+                break
+            raw = self._recv_raw(min(deadline, self._next_heartbeat) - now)
+            if raw is None:
+                continue
+            kind = raw.get_type()
+            if kind in ("BAD_DATA",) or kind.startswith("UNKNOWN"):
+                self.dropped += 1
+                continue
+            self._note(raw)
+            if kind != "HEARTBEAT":
+                continue
+            sysid, compid = raw.get_srcSystem(), raw.get_srcComponent()
+            if raw.type == MAV_TYPE_GCS or raw.autopilot == MAV_AUTOPILOT_INVALID or sysid == 0:
+                continue
+            if target_system is not None and sysid != target_system:
+                continue
+            if target_component is not None and compid != target_component:
+                continue
+            self.target_system = sysid
+            self.target_component = compid if target_component is None else target_component
+            self.autopilot = int(raw.autopilot)
+            self.vehicle_signs = bool(raw.get_header().incompat_flags & IFLAG_SIGNED)
+            return
+        raise HeartbeatTimeout(self._heartbeat_error(timeout_s, target_system))
+
+    def heard(self) -> str:
+        """What arrived so far, for error messages."""
+        if not self._heard:
+            return "heard nothing"
+        parts = [
+            f"{n}x {kind} from system {s} component {c}"
+            for (s, c, kind), n in sorted(self._heard.items(), key=lambda kv: -kv[1])[:6]
+        ]
+        return "heard " + ", ".join(parts)
+
+    def _heartbeat_error(self, timeout_s: float, target_system: int | None) -> str:
+        who = "autopilot" if target_system is None else f"autopilot with system id {target_system}"
+        msg = f"no {who} HEARTBEAT on {self.url} within {timeout_s:.1f} s; {self.heard()}"
+        if self.rejected_unsigned:
+            msg += (
+                f"; {self.rejected_unsigned} packets were dropped because they were unsigned or "
+                "signed with another key: check --signing-key"
+            )
+        elif not self._heard:
+            if self.endpoint.listens:
+                msg += f" (is the vehicle sending to port {self.endpoint.port}?)"
+            elif self.endpoint.kind == "udpout":
+                msg += f" (is an autopilot listening on {self.endpoint.host}:{self.endpoint.port}?)"
+        return msg
+
+    # -- running operations
+
+    def run(
+        self, op: Operation, *, phase: str = "", progress: ProgressCallback | None = None
+    ) -> None:
+        """Drive one operation to its end; raise its error (with a signing hint if apt)."""
+        first_text = len(self.statustext)
+        for out in op.start():
+            self.send(out)
+        shown = (-1, -1)
+        while not op.finished:
+            self.heartbeat_if_due()
+            wait = min(op.deadline, self._next_heartbeat) - time.monotonic()
+            msg = self.receive(wait)
+            if msg is not None:
+                for out in op.receive(msg):
+                    self.send(out)
+            for out in op.poll():
+                self.send(out)
+            if progress is not None and op.progress != shown:
+                shown = op.progress
+                progress(phase, *shown)
+        if op.state is OpState.FAILED:
+            assert op.error is not None
+            raise self._with_hints(op.error, op, first_text)
+
+    def _with_hints(self, error: LinkError, op: Operation, first_text: int) -> LinkError:
+        said = self.statustext[first_text:][-3:]
+        vehicle_said = f". Vehicle said: {' | '.join(said)}" if said else ""
+        if isinstance(error, MissionRejected):
+            return MissionRejected(error.result, f"{error}{vehicle_said}") if said else error
+        if not isinstance(error, TransferTimeout):
+            return error
+        never_answered = (isinstance(op, UploadOp) and op.highest_requested < 0) or (
+            isinstance(op, DownloadOp) and op.count is None
+        )
+        text = str(error)
+        if never_answered and not self.signing:
+            if self.vehicle_signs:
+                text += (
+                    ". The vehicle signs its packets (MAVLink 2 signing) and drops unsigned ones: "
+                    "pass --signing-key FILE with its key"
+                )
+            else:
+                text += ". If the vehicle requires MAVLink 2 signing, pass --signing-key FILE"
+        return TransferTimeout(text + vehicle_said)
+
+    def pump(self, seconds: float) -> None:
+        """Keep receiving (STATUSTEXT, heartbeats) for ``seconds``."""
+        end = time.monotonic() + seconds
+        while (now := time.monotonic()) < end:
+            self.heartbeat_if_due()
+            self.receive(min(end, self._next_heartbeat) - now)
+
+
+@contextmanager
+def connect(
+    url: str,
+    *,
+    signing_key: bytes | None = None,
+    heartbeat_timeout_s: float = 10.0,
+    target_system: int | None = None,
+    target_component: int | None = None,
+    source_system: int = DEFAULT_SOURCE_SYSTEM,
+    source_component: int = DEFAULT_SOURCE_COMPONENT,
+) -> Iterator[Connection]:
+    """Open ``url``, wait for the autopilot heartbeat, yield the connection, close it."""
+    conn = Connection(
+        url,
+        signing_key=signing_key,
+        source_system=source_system,
+        source_component=source_component,
+    )
+    try:
+        conn.wait_heartbeat(
+            heartbeat_timeout_s, target_system=target_system, target_component=target_component
+        )
+        yield conn
+    finally:
+        conn.close()
+
+
+# --------------------------------------------------------------------------- verification
+
+
+def _normalise(item: MissionItem) -> MissionItem:
+    """What survives the wire: float32 params and z; ``current`` is the vehicle's business."""
+    return replace(
+        item,
+        param1=_f32(item.param1),
+        param2=_f32(item.param2),
+        param3=_f32(item.param3),
+        param4=_f32(item.param4),
+        z=_f32(item.z),
+        current=0,
+    )
+
+
+def compare_lists(
+    sent: Sequence[MissionItem],
+    got: Sequence[MissionItem],
+    *,
+    home_at_zero: bool = False,
+    max_lines: int = 12,
+) -> list[str]:
+    """Readable differences between what we sent and what the vehicle holds; [] if equal.
+
+    Allowed differences: float32 rounding of params and z, the ``current`` flag, and on
+    ArduPilot's mission list the content of seq 0 (home, which the vehicle overwrites).
+    """
+    lines: list[str] = []
+    if len(sent) != len(got):
+        lines.append(f"sent {len(sent)} items, the vehicle holds {len(got)}")
+    for index, (a, b) in enumerate(zip(sent, got, strict=False)):
+        if home_at_zero and index == 0:
+            continue
+        diffs = _normalise(a).differences(_normalise(b))
+        if diffs:
+            lines.append(f"seq {index}: " + "; ".join(f"{d} (sent != vehicle)" for d in diffs))
+    if len(lines) > max_lines:
+        lines = [*lines[:max_lines], f"... and {len(lines) - max_lines} more differences"]
+    return lines
+
+
+# --------------------------------------------------------------------------- high level
+
+
+def _lists_of(mission: Mission) -> list[tuple[int, tuple[MissionItem, ...]]]:
+    out: list[tuple[int, tuple[MissionItem, ...]]] = [(MissionType.MISSION, mission.items)]
+    if mission.fence:
+        out.append((MissionType.FENCE, mission.fence))
+    if mission.rally:
+        out.append((MissionType.RALLY, mission.rally))
+    return out
+
+
+def _download_list(
+    conn: Connection,
+    mission_type: int,
+    timing: Timing | None,
+    progress: ProgressCallback | None,
+    phase: str,
+) -> list[MissionItem]:
+    op = DownloadOp(mission_type, timing=timing)
+    conn.run(op, phase=phase, progress=progress)
+    return op.items
+
+
+def upload_mission(
+    conn: Connection,
+    mission: Mission,
+    *,
+    verify: bool = True,
+    timing: Timing | None = None,
+    progress: ProgressCallback | None = None,
+    statustext_window_s: float = 1.0,
+) -> UploadReport:
+    """Upload the mission list (and fence and rally, if any), then verify by read-back.
+
+    The mission list is always sent (an empty one clears the vehicle's); empty fence and
+    rally lists are left alone. When the final ACK is lost the list is downloaded and
+    compared even with ``verify=False``: that read-back alone decides success.
+    """
+    start = time.monotonic()
+    first_text = len(conn.statustext)
+    reports = []
+    home_at_zero = conn.firmware == "ardupilot"
+    for mission_type, items in _lists_of(mission):
+        name = type_name(mission_type)
+        t0 = time.monotonic()
+        op = UploadOp(
+            items,
+            mission_type,
+            timing=timing,
+            command_name=lambda v: _mav_name("MAV_CMD", v),
+            frame_name=lambda v: _mav_name("MAV_FRAME", v),
+        )
+        conn.run(op, phase=f"upload {name}", progress=progress)
+        ack_lost = op.state is OpState.ACK_MISSING
+        verified = False
+        if verify or ack_lost:
+            try:
+                got = _download_list(conn, mission_type, timing, progress, f"verify {name}")
+            except LinkError as exc:
+                if ack_lost:
+                    raise TransferTimeout(
+                        f"upload of the {name} list: all {op.count} items were sent but the "
+                        f"final MISSION_ACK never came, and reading the list back failed "
+                        f"({exc}); the upload is NOT confirmed"
+                    ) from exc
+                raise
+            diff = compare_lists(
+                op.items, got, home_at_zero=home_at_zero and mission_type == MissionType.MISSION
+            )
+            if diff:
+                lead = (
+                    "the final MISSION_ACK never came and the vehicle holds a different list"
+                    if ack_lost
+                    else "the vehicle holds a different list than was uploaded"
+                )
+                raise VerificationError(
+                    f"verification of the {name} list failed: {lead}:\n  " + "\n  ".join(diff)
+                )
+            verified = True
+        reports.append(
+            ListReport(
+                mission_type=mission_type,
+                count=op.count,
+                seconds=time.monotonic() - t0,
+                resends=op.resends,
+                ack_lost=ack_lost,
+                verified=verified,
+                invalid_sequence_acks=op.invalid_sequence_acks,
+                legacy_requests=op.legacy_requests,
+            )
+        )
+    if statustext_window_s > 0:
+        conn.pump(statustext_window_s)
+    return UploadReport(
+        url=conn.url,
+        target_system=conn.target_system,
+        target_component=conn.target_component,
+        firmware=conn.firmware,
+        lists=tuple(reports),
+        seconds=time.monotonic() - start,
+        statustext=tuple(conn.statustext[first_text:]),
+    )
+
+
+@dataclass
+class _Collected:
+    items: dict[int, tuple[MissionItem, ...]] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def download_mission(
+    conn: Connection,
+    *,
+    types: Sequence[int] = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY),
+    timing: Timing | None = None,
+    progress: ProgressCallback | None = None,
+) -> Mission:
+    """Download the lists in ``types``; the mission list must come, fence/rally may fail."""
+    got = _Collected()
+    for mission_type in types:
+        name = type_name(mission_type)
+        try:
+            got.items[mission_type] = tuple(
+                _download_list(conn, mission_type, timing, progress, f"download {name}")
+            )
+        except LinkError as exc:
+            if mission_type == MissionType.MISSION:
+                raise
+            got.warnings.append(f"the {name} list could not be downloaded: {exc}")
+    return Mission(
+        firmware=conn.firmware,
+        items=got.items.get(MissionType.MISSION, ()),
+        fence=got.items.get(MissionType.FENCE, ()),
+        rally=got.items.get(MissionType.RALLY, ()),
+        warnings=tuple(got.warnings),
+    )
+
+
+def clear_mission(
+    conn: Connection, *, mission_type: int = ALL_TYPES, timing: Timing | None = None
+) -> None:
+    """MISSION_CLEAR_ALL (default: all lists) until the vehicle acknowledges."""
+    conn.run(ClearOp(mission_type, timing=timing), phase="clear")
+
+
+def set_current(conn: Connection, seq: int, *, timing: Timing | None = None) -> None:
+    """Make ``seq`` the current mission item; done when MISSION_CURRENT reports it."""
+    conn.run(SetCurrentOp(seq, timing=timing), phase="set current")

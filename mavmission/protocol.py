@@ -1,0 +1,725 @@
+"""Sans-IO state machines for the ground-station side of the MAVLink mission protocol.
+
+No sockets and no pymavlink here: the transport (``mavmission.link``) turns wire messages
+into the small dataclasses below, feeds them to an operation with :meth:`Operation.receive`,
+calls :meth:`Operation.poll` when :attr:`Operation.deadline` passes, and sends whatever
+messages those calls return. Time comes from an injected clock, so tests drive every
+timeout with a fake clock and a scripted exchange.
+
+Design (see docs/protocol.md and PROTOCOL.md §2): the vehicle drives an upload. We answer
+each MISSION_REQUEST_INT *and* legacy MISSION_REQUEST with MISSION_ITEM_INT, resend
+MISSION_COUNT (before the first request) or the item the vehicle is waiting for when nothing
+arrives within a retransmission timeout that adapts to the measured round trip, ignore
+ArduPilot's mid-upload INVALID_SEQUENCE, and give up only after ``silence_s`` without
+progress. When the final ACK never comes the upload ends in :attr:`OpState.ACK_MISSING`
+rather than failing: the caller downloads and compares before deciding.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from enum import Enum
+
+from mavmission.errors import InputError, LinkError, MissionRejected, TransferTimeout
+from mavmission.items import MissionItem, MissionType
+
+__all__ = [
+    "ALL_TYPES",
+    "RESULT_NAMES",
+    "Ack",
+    "ClearAll",
+    "ClearOp",
+    "Count",
+    "Current",
+    "DownloadOp",
+    "Item",
+    "Message",
+    "OpState",
+    "Operation",
+    "ProtocolError",
+    "Request",
+    "RequestList",
+    "SetCurrent",
+    "SetCurrentOp",
+    "Timing",
+    "UploadOp",
+    "describe_result",
+    "type_name",
+]
+
+#: MAV_MISSION_TYPE_ALL, valid only for MISSION_CLEAR_ALL.
+ALL_TYPES = 255
+
+ACCEPTED = 0
+INVALID_SEQUENCE = 13
+
+#: MAV_MISSION_RESULT values by number (common.xml).
+RESULT_NAMES: dict[int, str] = {
+    0: "MAV_MISSION_ACCEPTED",
+    1: "MAV_MISSION_ERROR",
+    2: "MAV_MISSION_UNSUPPORTED_FRAME",
+    3: "MAV_MISSION_UNSUPPORTED",
+    4: "MAV_MISSION_NO_SPACE",
+    5: "MAV_MISSION_INVALID",
+    6: "MAV_MISSION_INVALID_PARAM1",
+    7: "MAV_MISSION_INVALID_PARAM2",
+    8: "MAV_MISSION_INVALID_PARAM3",
+    9: "MAV_MISSION_INVALID_PARAM4",
+    10: "MAV_MISSION_INVALID_PARAM5_X",
+    11: "MAV_MISSION_INVALID_PARAM6_Y",
+    12: "MAV_MISSION_INVALID_PARAM7",
+    13: "MAV_MISSION_INVALID_SEQUENCE",
+    14: "MAV_MISSION_DENIED",
+    15: "MAV_MISSION_OPERATION_CANCELLED",
+}
+
+
+class ProtocolError(LinkError):
+    """The vehicle broke the protocol in a way we cannot recover from (e.g. an early ACK)."""
+
+
+# --------------------------------------------------------------------------- messages
+
+
+@dataclass(frozen=True)
+class Count:
+    """MISSION_COUNT (44)."""
+
+    count: int
+    mission_type: int = MissionType.MISSION
+    opaque_id: int = 0
+
+
+@dataclass(frozen=True)
+class Request:
+    """MISSION_REQUEST_INT (51), or the deprecated MISSION_REQUEST (40) when ``legacy``."""
+
+    seq: int
+    mission_type: int = MissionType.MISSION
+    legacy: bool = False
+
+
+@dataclass(frozen=True)
+class Item:
+    """MISSION_ITEM_INT (73); the mission type travels inside the item."""
+
+    item: MissionItem
+
+
+@dataclass(frozen=True)
+class Ack:
+    """MISSION_ACK (47)."""
+
+    result: int
+    mission_type: int = MissionType.MISSION
+    opaque_id: int = 0
+
+
+@dataclass(frozen=True)
+class RequestList:
+    """MISSION_REQUEST_LIST (43)."""
+
+    mission_type: int = MissionType.MISSION
+
+
+@dataclass(frozen=True)
+class ClearAll:
+    """MISSION_CLEAR_ALL (45)."""
+
+    mission_type: int = MissionType.MISSION
+
+
+@dataclass(frozen=True)
+class SetCurrent:
+    """MISSION_SET_CURRENT (41)."""
+
+    seq: int
+
+
+@dataclass(frozen=True)
+class Current:
+    """MISSION_CURRENT (42), which the vehicle broadcasts after a set-current."""
+
+    seq: int
+
+
+Message = Count | Request | Item | Ack | RequestList | ClearAll | SetCurrent | Current
+
+
+# --------------------------------------------------------------------------- timing
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Timeouts of one transfer, in seconds.
+
+    ``silence_s`` is how long we wait without progress before giving up; it is longer than
+    ArduPilot's 1 s re-request interval and its 8 s upload timeout's spirit (PROTOCOL §2).
+    The retransmission timeout starts at ``rto_initial_s`` and then follows the measured
+    round trip (srtt + 4·rttvar, as TCP does), kept within ``[rto_min_s, rto_max_s]`` and
+    doubled after each unanswered resend. ``final_ack_s`` bounds the wait for the final
+    MISSION_ACK before the caller falls back to download-and-compare.
+    """
+
+    silence_s: float = 10.0
+    rto_initial_s: float = 0.5
+    rto_min_s: float = 0.02
+    rto_max_s: float = 1.5
+    final_ack_s: float = 1.5
+
+    def __post_init__(self) -> None:
+        for name in ("silence_s", "rto_initial_s", "rto_min_s", "rto_max_s", "final_ack_s"):
+            value = getattr(self, name)
+            if not value > 0:
+                raise InputError(f"timing: {name} must be positive (got {value!r})")
+        if self.rto_min_s > self.rto_max_s:
+            raise InputError(
+                f"timing: rto_min_s {self.rto_min_s} exceeds rto_max_s {self.rto_max_s}"
+            )
+
+
+class _Rto:
+    """Retransmission timer with Jacobson/Karels smoothing and exponential backoff."""
+
+    def __init__(self, timing: Timing) -> None:
+        self.timing = timing
+        self.srtt: float | None = None
+        self.rttvar = 0.0
+        self.backoff = 1
+
+    def sample(self, rtt: float) -> None:
+        if self.srtt is None:
+            self.srtt, self.rttvar = rtt, rtt / 2
+        else:
+            self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt)
+            self.srtt = 0.875 * self.srtt + 0.125 * rtt
+        self.backoff = 1
+
+    @property
+    def value(self) -> float:
+        t = self.timing
+        base = t.rto_initial_s if self.srtt is None else self.srtt + 4 * self.rttvar
+        return min(t.rto_max_s, max(t.rto_min_s, base) * self.backoff)
+
+    def timed_out(self) -> None:
+        self.backoff = min(self.backoff * 2, 64)
+
+    def progressed(self) -> None:
+        self.backoff = 1
+
+
+# --------------------------------------------------------------------------- words
+
+
+def type_name(mission_type: int) -> str:
+    """``mission``, ``fence``, ``rally`` or ``all`` for messages."""
+    if mission_type == ALL_TYPES:
+        return "all"
+    try:
+        return MissionType(mission_type).name.lower()
+    except ValueError:
+        return f"type {mission_type}"
+
+
+def _result_name(result: int) -> str:
+    return RESULT_NAMES.get(result, f"MAV_MISSION_RESULT {result}")
+
+
+NameOf = Callable[[int], str]
+
+
+def _num(value: int) -> str:
+    return str(value)
+
+
+def describe_result(
+    result: int,
+    *,
+    operation: str,
+    mission_type: int,
+    count: int | None = None,
+    item: MissionItem | None = None,
+    command_name: NameOf = _num,
+    frame_name: NameOf = _num,
+) -> str:
+    """A NACK in words: what the vehicle refused, probably why, and what to try."""
+    what = f"{operation} of the {type_name(mission_type)} list"
+    name = _result_name(result)
+    where = ""
+    if item is not None:
+        where = (
+            f" at item seq {item.seq} (command {command_name(item.command)}, "
+            f"frame {frame_name(item.frame)})"
+        )
+    if result == 4:
+        n = f"{count} items" if count is not None else "the items"
+        hint = (
+            f"the vehicle has no space for {n} ({name}); PX4 boards hold about 500 mission "
+            "items by default, ArduPilot about 700 (the count includes home at seq 0); "
+            "simplify the path (fewer, longer legs) or split the mission"
+        )
+    elif result == 14:
+        hint = (
+            f"the vehicle denied the {what} ({name}): another ground station is uploading, "
+            "or a transfer with it is still open; wait about 8 s and retry, and make sure "
+            "this tool does not share its system id with another ground station"
+        )
+        return hint
+    elif result == 3:
+        hint = f"the vehicle does not support the command{where} ({name})"
+        where = ""
+    elif result == 2:
+        hint = (
+            f"the vehicle does not support the frame{where} ({name}); use frame 2 "
+            "(MAV_FRAME_MISSION) for DO_* commands and RTL, and no terrain frames on PX4"
+        )
+        where = ""
+    elif 5 <= result <= 12:
+        param = {5: "a parameter", 10: "x (latitude)", 11: "y (longitude)", 12: "z (altitude)"}
+        which = param.get(result, f"param{result - 5}")
+        hint = f"the vehicle rejected {which} as invalid{where} ({name})"
+        where = ""
+    elif result == 15:
+        hint = (
+            f"the vehicle cancelled the {what} ({name}); on ArduPilot the stored mission "
+            "may now be partly overwritten: upload it again"
+        )
+    elif result == 1:
+        hint = (
+            f"the vehicle refused the {what} with a generic error ({name}): it may be busy, "
+            "or disliked an item (see its status text)"
+        )
+    else:
+        hint = f"the vehicle refused the {what} ({name})"
+    return f"{operation} failed: {hint}{where}"
+
+
+# --------------------------------------------------------------------------- operations
+
+
+class OpState(Enum):
+    """Where an operation is; DONE, FAILED and ACK_MISSING are final."""
+
+    RUNNING = "running"
+    DONE = "done"
+    FAILED = "failed"
+    #: Upload only: every item was requested and sent, but the final ACK never came.
+    ACK_MISSING = "ack_missing"
+
+
+Clock = Callable[[], float]
+
+
+class Operation:
+    """Common machinery: clock, retransmission timer, stall timer, final state.
+
+    Subclasses implement :meth:`start`, :meth:`receive` and :meth:`_on_timeout`.
+    """
+
+    operation = "transfer"
+
+    def __init__(
+        self, mission_type: int, *, timing: Timing | None = None, clock: Clock | None = None
+    ) -> None:
+        self.mission_type = mission_type
+        self.timing = timing or Timing()
+        self.clock: Clock = clock or time.monotonic
+        self.state = OpState.RUNNING
+        self.error: LinkError | None = None
+        self.resends = 0
+        self._rto = _Rto(self.timing)
+        now = self.clock()
+        self._last_progress = now
+        self._last_send = now
+        self._sent_at: float | None = None  # first transmission time, for RTT (Karn)
+
+    # -- public API
+
+    @property
+    def finished(self) -> bool:
+        return self.state is not OpState.RUNNING
+
+    @property
+    def deadline(self) -> float:
+        """Clock time at which :meth:`poll` has something to do."""
+        if self.finished:
+            return float("inf")
+        return min(self._last_send + self._rto.value, self._last_progress + self.timing.silence_s)
+
+    @property
+    def progress(self) -> tuple[int, int]:
+        """(items done, items total) for progress bars; total 0 when unknown."""
+        return (0, 0)
+
+    def start(self) -> list[Message]:
+        raise NotImplementedError
+
+    def receive(self, msg: Message) -> list[Message]:
+        raise NotImplementedError
+
+    def poll(self) -> list[Message]:
+        """Act on expired timers: resend, or give up after ``silence_s`` without progress."""
+        if self.finished:
+            return []
+        now = self.clock()
+        if now - self._last_progress >= self.timing.silence_s:
+            self._on_silence(now - self._last_progress)
+            return []
+        if now - self._last_send >= self._rto.value:
+            self._rto.timed_out()
+            out = self._on_timeout(now)
+            if out:
+                self.resends += 1
+                self._last_send = now
+                self._sent_at = None
+            return out
+        return []
+
+    # -- helpers
+
+    def _sent(self, *, first: bool) -> None:
+        now = self.clock()
+        self._last_send = now
+        self._sent_at = now if first else None
+
+    def _progressed(self) -> None:
+        now = self.clock()
+        if self._sent_at is not None:
+            self._rto.sample(now - self._sent_at)
+        self._rto.progressed()
+        self._last_progress = now
+
+    def _fail(self, error: LinkError) -> list[Message]:
+        self.state = OpState.FAILED
+        self.error = error
+        return []
+
+    def _on_timeout(self, now: float) -> list[Message]:
+        raise NotImplementedError
+
+    def _on_silence(self, waited: float) -> None:
+        self._fail(TransferTimeout(f"{self.operation}: vehicle silent for {waited:.1f} s"))
+
+    def _matches(self, mission_type: int) -> bool:
+        return mission_type == self.mission_type
+
+
+class UploadOp(Operation):
+    """Upload one list (mission, fence or rally); the vehicle drives the transfer."""
+
+    operation = "upload"
+
+    def __init__(
+        self,
+        items: Sequence[MissionItem],
+        mission_type: int = MissionType.MISSION,
+        *,
+        timing: Timing | None = None,
+        clock: Clock | None = None,
+        command_name: NameOf = _num,
+        frame_name: NameOf = _num,
+    ) -> None:
+        super().__init__(mission_type, timing=timing, clock=clock)
+        checked = []
+        for index, item in enumerate(items):
+            if item.seq != index:
+                raise InputError(
+                    f"{type_name(mission_type)} item {index}: seq is {item.seq}, expected "
+                    f"{index} (items must be numbered 0, 1, 2, ... in order)"
+                )
+            checked.append(replace(item, mission_type=mission_type))
+        self.items: tuple[MissionItem, ...] = tuple(checked)
+        self.count = len(self.items)
+        self.command_name = command_name
+        self.frame_name = frame_name
+        #: Highest seq the vehicle has requested; -1 before the first request.
+        self.highest_requested = -1
+        self.opaque_id = 0
+        self.invalid_sequence_acks = 0
+        self.legacy_requests = 0
+        self._all_sent_at: float | None = None
+
+    @property
+    def last_acknowledged(self) -> int:
+        """Highest seq the vehicle has implicitly confirmed (by requesting the next); -1: none."""
+        if self.state is OpState.DONE:
+            return self.count - 1
+        return self.highest_requested - 1
+
+    @property
+    def progress(self) -> tuple[int, int]:
+        if self.state is OpState.DONE:
+            return (self.count, self.count)
+        return (max(0, self.highest_requested), self.count)
+
+    @property
+    def deadline(self) -> float:
+        base = super().deadline
+        if self._all_sent_at is not None and not self.finished:
+            return min(base, self._all_sent_at + self.timing.final_ack_s)
+        return base
+
+    def start(self) -> list[Message]:
+        self._sent(first=True)
+        return [Count(self.count, self.mission_type)]
+
+    def receive(self, msg: Message) -> list[Message]:
+        if self.finished:
+            return []
+        if isinstance(msg, Request) and self._matches(msg.mission_type):
+            return self._on_request(msg)
+        if isinstance(msg, Ack) and self._matches(msg.mission_type):
+            return self._on_ack(msg)
+        return []
+
+    def poll(self) -> list[Message]:
+        if (
+            not self.finished
+            and self._all_sent_at is not None
+            and self.clock() - self._all_sent_at >= self.timing.final_ack_s
+        ):
+            self.state = OpState.ACK_MISSING
+            return []
+        return super().poll()
+
+    def _on_request(self, msg: Request) -> list[Message]:
+        if not 0 <= msg.seq < self.count:
+            return []  # a request for an item we never announced: ignore it
+        if msg.legacy:
+            self.legacy_requests += 1
+        if msg.seq > self.highest_requested:
+            self.highest_requested = msg.seq
+            self._progressed()
+            first = True
+        else:
+            first = False  # duplicate or reordered request: answer it, learn no RTT
+        if msg.seq == self.count - 1:
+            # Restarted on every request for the last item: the vehicle does not have it yet.
+            self._all_sent_at = self.clock()
+        self._sent(first=first)
+        return [Item(self.items[msg.seq])]
+
+    def _on_ack(self, msg: Ack) -> list[Message]:
+        if msg.result == INVALID_SEQUENCE:
+            # ArduPilot NACKs a duplicate item and carries on; only the stall timer decides.
+            self.invalid_sequence_acks += 1
+            return []
+        if msg.result == ACCEPTED:
+            if self.count == 0 or self._all_sent_at is not None:
+                self.state = OpState.DONE
+                self.opaque_id = msg.opaque_id
+                self._last_progress = self.clock()
+                return []
+            if self.highest_requested < 0:
+                return []  # a stale ACK from an earlier transfer: wait for the first request
+            return self._fail(
+                ProtocolError(
+                    f"upload of the {type_name(self.mission_type)} list failed: the vehicle "
+                    f"acknowledged after only {self.highest_requested} of {self.count} items "
+                    "were transferred (early MISSION_ACK); the vehicle's list is incomplete "
+                    "or unknown, so this is not a success"
+                )
+            )
+        item = None
+        if self.highest_requested >= 0 and msg.result not in (4, 14):
+            item = self.items[self.highest_requested]
+        return self._fail(
+            MissionRejected(
+                _result_name(msg.result),
+                describe_result(
+                    msg.result,
+                    operation="upload",
+                    mission_type=self.mission_type,
+                    count=self.count,
+                    item=item,
+                    command_name=self.command_name,
+                    frame_name=self.frame_name,
+                ),
+            )
+        )
+
+    def _on_timeout(self, now: float) -> list[Message]:
+        if self.highest_requested < 0:
+            return [Count(self.count, self.mission_type)]
+        return [Item(self.items[self.highest_requested])]
+
+    def _on_silence(self, waited: float) -> None:
+        if self._all_sent_at is not None:
+            self.state = OpState.ACK_MISSING
+            return
+        what = type_name(self.mission_type)
+        if self.highest_requested < 0:
+            detail = (
+                f"the vehicle never requested an item after MISSION_COUNT({self.count}); "
+                "no item was acknowledged"
+            )
+        else:
+            last = self.highest_requested - 1
+            acked = f"seq {last}" if last >= 0 else "none"
+            detail = (
+                f"last acknowledged item: {acked} of {self.count} "
+                f"(the vehicle last asked for seq {self.highest_requested})"
+            )
+        self._fail(
+            TransferTimeout(
+                f"upload of the {what} list timed out: no progress for {waited:.1f} s; "
+                f"{detail}; the upload did NOT complete"
+            )
+        )
+
+
+class DownloadOp(Operation):
+    """Download one list with strictly sequential MISSION_REQUEST_INT (PX4 demands order)."""
+
+    operation = "download"
+
+    def __init__(
+        self,
+        mission_type: int = MissionType.MISSION,
+        *,
+        timing: Timing | None = None,
+        clock: Clock | None = None,
+    ) -> None:
+        super().__init__(mission_type, timing=timing, clock=clock)
+        self.count: int | None = None
+        self.items: list[MissionItem] = []
+        self.opaque_id = 0
+
+    @property
+    def progress(self) -> tuple[int, int]:
+        return (len(self.items), self.count or 0)
+
+    def start(self) -> list[Message]:
+        self._sent(first=True)
+        return [RequestList(self.mission_type)]
+
+    def receive(self, msg: Message) -> list[Message]:
+        if self.finished:
+            return []
+        if isinstance(msg, Count) and self._matches(msg.mission_type) and self.count is None:
+            self.count = msg.count
+            self.opaque_id = msg.opaque_id
+            self._progressed()
+            return self._next()
+        if isinstance(msg, Item) and self._matches(msg.item.mission_type):
+            if self.count is not None and msg.item.seq == len(self.items):
+                self.items.append(msg.item)
+                self._progressed()
+                return self._next()
+            return []
+        if isinstance(msg, Ack) and self._matches(msg.mission_type) and msg.result != ACCEPTED:
+            return self._fail(
+                MissionRejected(
+                    _result_name(msg.result),
+                    describe_result(
+                        msg.result, operation="download", mission_type=msg.mission_type
+                    ),
+                )
+            )
+        return []
+
+    def _next(self) -> list[Message]:
+        assert self.count is not None
+        if len(self.items) >= self.count:
+            self.state = OpState.DONE
+            return [Ack(ACCEPTED, self.mission_type, self.opaque_id)]
+        self._sent(first=True)
+        return [Request(len(self.items), self.mission_type)]
+
+    def _on_timeout(self, now: float) -> list[Message]:
+        if self.count is None:
+            return [RequestList(self.mission_type)]
+        return [Request(len(self.items), self.mission_type)]
+
+    def _on_silence(self, waited: float) -> None:
+        what = type_name(self.mission_type)
+        if self.count is None:
+            detail = "the vehicle never answered MISSION_REQUEST_LIST with MISSION_COUNT"
+        else:
+            detail = f"received {len(self.items)} of {self.count} items"
+        self._fail(
+            TransferTimeout(
+                f"download of the {what} list timed out: no progress for {waited:.1f} s; {detail}"
+            )
+        )
+
+
+class ClearOp(Operation):
+    """MISSION_CLEAR_ALL for one list or all (255), until the vehicle ACKs."""
+
+    operation = "clear"
+
+    def start(self) -> list[Message]:
+        self._sent(first=True)
+        return [ClearAll(self.mission_type)]
+
+    def receive(self, msg: Message) -> list[Message]:
+        if self.finished or not isinstance(msg, Ack):
+            return []
+        if self.mission_type != ALL_TYPES and msg.mission_type != self.mission_type:
+            return []
+        if msg.result == ACCEPTED:
+            self.state = OpState.DONE
+            return []
+        if msg.result == INVALID_SEQUENCE:
+            return []  # left over from an upload; not an answer to CLEAR_ALL
+        return self._fail(
+            MissionRejected(
+                _result_name(msg.result),
+                describe_result(msg.result, operation="clear", mission_type=self.mission_type),
+            )
+        )
+
+    def _on_timeout(self, now: float) -> list[Message]:
+        return [ClearAll(self.mission_type)]
+
+    def _on_silence(self, waited: float) -> None:
+        self._fail(
+            TransferTimeout(
+                f"clear of the {type_name(self.mission_type)} list timed out: no MISSION_ACK "
+                f"within {waited:.1f} s"
+            )
+        )
+
+
+class SetCurrentOp(Operation):
+    """MISSION_SET_CURRENT until the vehicle broadcasts MISSION_CURRENT with that seq."""
+
+    operation = "set current"
+
+    def __init__(self, seq: int, *, timing: Timing | None = None, clock: Clock | None = None):
+        super().__init__(MissionType.MISSION, timing=timing, clock=clock)
+        if seq < 0:
+            raise InputError(f"set current: seq must be >= 0 (got {seq})")
+        self.seq = seq
+
+    def start(self) -> list[Message]:
+        self._sent(first=True)
+        return [SetCurrent(self.seq)]
+
+    def receive(self, msg: Message) -> list[Message]:
+        if self.finished:
+            return []
+        if isinstance(msg, Current) and msg.seq == self.seq:
+            self.state = OpState.DONE
+        elif isinstance(msg, Ack) and msg.result not in (ACCEPTED, INVALID_SEQUENCE):
+            return self._fail(
+                MissionRejected(
+                    _result_name(msg.result),
+                    describe_result(msg.result, operation="set current", mission_type=0),
+                )
+            )
+        return []
+
+    def _on_timeout(self, now: float) -> list[Message]:
+        return [SetCurrent(self.seq)]
+
+    def _on_silence(self, waited: float) -> None:
+        self._fail(
+            TransferTimeout(
+                f"set current to seq {self.seq} timed out: no MISSION_CURRENT with that seq "
+                f"within {waited:.1f} s (the vehicle reports a refusal only as status text)"
+            )
+        )
