@@ -364,10 +364,10 @@ class Operation:
         if self.finished:
             return []
         now = self.clock()
-        if now - self._last_progress >= self.timing.silence_s:
+        if now >= self._last_progress + self.timing.silence_s:
             self._on_silence(now - self._last_progress)
             return []
-        if now - self._last_send >= self._rto.value:
+        if now >= self._last_send + self._rto.value:
             self._rto.timed_out()
             out = self._on_timeout(now)
             if out:
@@ -478,7 +478,7 @@ class UploadOp(Operation):
         if (
             not self.finished
             and self._all_sent_at is not None
-            and self.clock() - self._all_sent_at >= self.timing.final_ack_s
+            and self.clock() >= self._all_sent_at + self.timing.final_ack_s
         ):
             self.state = OpState.ACK_MISSING
             return []

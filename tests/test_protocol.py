@@ -1,0 +1,417 @@
+"""The sans-IO mission protocol, driven by a fake clock and scripted exchanges.
+
+One behaviour per test; the transport never appears here.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from mavmission.errors import InputError, MissionRejected, TransferTimeout
+from mavmission.items import MissionItem, MissionType
+from mavmission.protocol import (
+    ALL_TYPES,
+    Ack,
+    ClearAll,
+    ClearOp,
+    Count,
+    Current,
+    DownloadOp,
+    Item,
+    OpState,
+    ProtocolError,
+    Request,
+    RequestList,
+    SetCurrent,
+    SetCurrentOp,
+    Timing,
+    UploadOp,
+)
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def __call__(self) -> float:
+        return self.now
+
+    def advance(self, seconds: float) -> None:
+        self.now += seconds
+
+
+def items(n: int, mission_type: int = MissionType.MISSION) -> list[MissionItem]:
+    return [
+        MissionItem(seq=i, frame=6, command=16, x=473977420 + i, y=85455940, z=10.0,
+                    mission_type=mission_type)
+        for i in range(n)
+    ]  # fmt: skip
+
+
+TIMING = Timing(silence_s=5.0, rto_initial_s=0.5, rto_min_s=0.1, rto_max_s=1.0, final_ack_s=1.0)
+
+
+def upload(n: int = 3, **kw: object) -> tuple[UploadOp, FakeClock]:
+    clock = FakeClock()
+    op = UploadOp(items(n), timing=TIMING, clock=clock, **kw)  # type: ignore[arg-type]
+    return op, clock
+
+
+def run_until_timeout(op: UploadOp | DownloadOp, clock: FakeClock) -> list[object]:
+    """Advance the clock to the operation's next deadline and poll."""
+    clock.now = max(clock.now, op.deadline)
+    return list(op.poll())
+
+
+# --------------------------------------------------------------------------- upload
+
+
+def test_upload_happy_path_sends_count_then_each_requested_item_and_finishes_on_ack() -> None:
+    op, _ = upload(3)
+    assert op.start() == [Count(3, MissionType.MISSION)]
+    for seq in range(3):
+        assert op.receive(Request(seq)) == [Item(op.items[seq])]
+    assert op.receive(Ack(0)) == []
+    assert op.state is OpState.DONE
+    assert op.resends == 0
+    assert op.last_acknowledged == 2
+
+
+def test_upload_answers_legacy_mission_request_with_mission_item_int() -> None:
+    op, _ = upload(2)
+    op.start()
+    out = op.receive(Request(0, legacy=True))
+    assert out == [Item(op.items[0])]
+    assert op.legacy_requests == 1
+
+
+def test_upload_resends_count_when_no_request_arrives() -> None:
+    op, clock = upload(3)
+    op.start()
+    assert op.poll() == []  # not yet due
+    assert run_until_timeout(op, clock) == [Count(3, MissionType.MISSION)]
+    assert op.resends == 1
+
+
+def test_upload_resends_the_awaited_item_when_vehicle_goes_quiet() -> None:
+    op, clock = upload(3)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    assert run_until_timeout(op, clock) == [Item(op.items[1])]
+
+
+def test_upload_backs_off_between_unanswered_resends() -> None:
+    op, clock = upload(3)
+    op.start()
+    t0 = clock.now
+    run_until_timeout(op, clock)
+    first = clock.now - t0
+    t1 = clock.now
+    run_until_timeout(op, clock)
+    assert clock.now - t1 == pytest.approx(min(2 * first, TIMING.rto_max_s))
+
+
+def test_upload_retransmission_timeout_follows_measured_round_trip() -> None:
+    op, clock = upload(20)
+    op.start()
+    for seq in range(10):
+        clock.advance(0.001)
+        op.receive(Request(seq))
+    sent_at = clock.now
+    run_until_timeout(op, clock)
+    assert clock.now - sent_at == pytest.approx(TIMING.rto_min_s)
+
+
+def test_upload_answers_duplicate_and_earlier_requests_without_losing_progress() -> None:
+    op, _ = upload(4)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    op.receive(Request(2))
+    assert op.receive(Request(2)) == [Item(op.items[2])]
+    assert op.receive(Request(0)) == [Item(op.items[0])]
+    assert op.highest_requested == 2
+    assert op.progress == (2, 4)
+
+
+def test_upload_ignores_requests_beyond_the_count() -> None:
+    op, _ = upload(2)
+    op.start()
+    assert op.receive(Request(5)) == []
+    assert op.state is OpState.RUNNING
+
+
+def test_upload_ignores_ardupilot_invalid_sequence_nack_and_continues() -> None:
+    op, _ = upload(3)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    assert op.receive(Ack(13)) == []
+    assert op.state is OpState.RUNNING
+    assert op.receive(Request(2)) == [Item(op.items[2])]
+    op.receive(Ack(0))
+    assert op.state is OpState.DONE
+    assert op.invalid_sequence_acks == 1
+
+
+def test_upload_gives_up_after_silence_naming_last_acknowledged_item() -> None:
+    op, clock = upload(10)
+    op.start()
+    for seq in range(5):
+        op.receive(Request(seq))
+    while not op.finished:
+        run_until_timeout(op, clock)
+    assert op.state is OpState.FAILED
+    assert isinstance(op.error, TransferTimeout)
+    text = str(op.error)
+    assert "last acknowledged item: seq 3 of 10" in text
+    assert "asked for seq 4" in text
+    assert "NOT complete" in text
+
+
+def test_upload_silence_before_first_request_says_nothing_was_acknowledged() -> None:
+    op, clock = upload(4)
+    op.start()
+    while not op.finished:
+        run_until_timeout(op, clock)
+    assert isinstance(op.error, TransferTimeout)
+    assert "never requested an item" in str(op.error)
+
+
+def test_repeated_requests_for_the_same_item_are_not_progress() -> None:
+    op, clock = upload(4)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    for _ in range(100):
+        clock.advance(0.25)
+        op.receive(Request(1))
+        op.poll()
+        if op.finished:
+            break
+    assert isinstance(op.error, TransferTimeout)
+    assert "seq 0 of 4" in str(op.error)
+
+
+@pytest.mark.parametrize(
+    ("result", "words"),
+    [
+        (4, "no space for 3 items"),
+        (14, "another ground station is uploading"),
+        (3, "does not support the command at item seq 1 (command 16"),
+        (2, "does not support the frame at item seq 1"),
+        (1, "generic error"),
+        (15, "partly overwritten"),
+        (11, "y (longitude) as invalid at item seq 1"),
+    ],
+)
+def test_upload_nack_is_rejection_in_words(result: int, words: str) -> None:
+    op, _ = upload(3)
+    op.start()
+    if result not in (4, 14):
+        op.receive(Request(0))
+        op.receive(Request(1))
+    op.receive(Ack(result))
+    assert op.state is OpState.FAILED
+    assert isinstance(op.error, MissionRejected)
+    assert words in str(op.error)
+    assert op.error.result.startswith("MAV_MISSION_")
+
+
+def test_upload_nack_names_commands_with_the_given_namer() -> None:
+    op, _ = upload(2, command_name=lambda v: f"CMD{v}")
+    op.start()
+    op.receive(Request(0))
+    op.receive(Ack(3))
+    assert "command CMD16" in str(op.error)
+
+
+def test_upload_early_accepted_ack_is_a_protocol_error_not_success() -> None:
+    op, _ = upload(5)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    op.receive(Ack(0))
+    assert op.state is OpState.FAILED
+    assert isinstance(op.error, ProtocolError)
+    assert "only 1 of 5" in str(op.error)
+
+
+def test_upload_ignores_stale_accepted_ack_before_first_request() -> None:
+    op, _ = upload(2)
+    op.start()
+    op.receive(Ack(0))
+    assert op.state is OpState.RUNNING
+    assert op.receive(Request(0)) == [Item(op.items[0])]
+
+
+def test_upload_ignores_messages_of_another_mission_type() -> None:
+    op, _ = upload(2)
+    op.start()
+    assert op.receive(Request(0, MissionType.FENCE)) == []
+    op.receive(Request(0))
+    op.receive(Request(1))
+    op.receive(Ack(4, MissionType.FENCE))
+    assert op.state is OpState.RUNNING
+
+
+def test_upload_lost_final_ack_ends_in_ack_missing_for_read_back() -> None:
+    op, clock = upload(2)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    resent = []
+    while not op.finished:
+        resent += run_until_timeout(op, clock)
+    assert op.state is OpState.ACK_MISSING
+    assert op.error is None
+    assert resent and all(m == Item(op.items[1]) for m in resent)
+
+
+def test_upload_final_ack_after_resend_of_last_item_completes() -> None:
+    op, clock = upload(2)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    assert run_until_timeout(op, clock) == [Item(op.items[1])]
+    op.receive(Ack(0))
+    assert op.state is OpState.DONE
+
+
+def test_upload_of_empty_list_completes_on_ack() -> None:
+    op, _ = upload(0)
+    assert op.start() == [Count(0, MissionType.MISSION)]
+    op.receive(Ack(0))
+    assert op.state is OpState.DONE
+
+
+def test_upload_sets_the_transfer_mission_type_on_items() -> None:
+    op = UploadOp(items(2), MissionType.FENCE, timing=TIMING, clock=FakeClock())
+    assert op.start() == [Count(2, MissionType.FENCE)]
+    (out,) = op.receive(Request(0, MissionType.FENCE))
+    assert isinstance(out, Item) and out.item.mission_type == MissionType.FENCE
+
+
+def test_upload_rejects_misnumbered_items() -> None:
+    bad = [items(2)[1]]
+    with pytest.raises(InputError, match="seq is 1, expected 0"):
+        UploadOp(bad)
+
+
+def test_timing_rejects_nonpositive_values() -> None:
+    with pytest.raises(InputError, match="silence_s"):
+        Timing(silence_s=0)
+
+
+# --------------------------------------------------------------------------- download
+
+
+def download() -> tuple[DownloadOp, FakeClock]:
+    clock = FakeClock()
+    return DownloadOp(timing=TIMING, clock=clock), clock
+
+
+def test_download_requests_items_strictly_in_order_and_acks() -> None:
+    op, _ = download()
+    assert op.start() == [RequestList(MissionType.MISSION)]
+    assert op.receive(Count(2)) == [Request(0)]
+    want = items(2)
+    assert op.receive(Item(want[0])) == [Request(1)]
+    assert op.receive(Item(want[1])) == [Ack(0, MissionType.MISSION)]
+    assert op.state is OpState.DONE
+    assert op.items == want
+
+
+def test_download_ignores_out_of_order_items_and_rerequests_the_expected_one() -> None:
+    op, clock = download()
+    op.start()
+    op.receive(Count(3))
+    want = items(3)
+    assert op.receive(Item(want[1])) == []
+    assert run_until_timeout(op, clock) == [Request(0)]
+    assert op.items == []
+
+
+def test_download_resends_request_list_until_count_arrives() -> None:
+    op, clock = download()
+    op.start()
+    assert run_until_timeout(op, clock) == [RequestList(MissionType.MISSION)]
+
+
+def test_download_of_empty_list_acks_immediately() -> None:
+    op, _ = download()
+    op.start()
+    assert op.receive(Count(0)) == [Ack(0, MissionType.MISSION)]
+    assert op.state is OpState.DONE
+
+
+def test_download_ignores_duplicate_count() -> None:
+    op, _ = download()
+    op.start()
+    op.receive(Count(2))
+    assert op.receive(Count(2)) == []
+
+
+def test_download_nack_is_rejection() -> None:
+    op, _ = download()
+    op.start()
+    op.receive(Ack(14))
+    assert isinstance(op.error, MissionRejected)
+    assert "another ground station" in str(op.error)
+
+
+def test_download_silence_says_how_many_items_arrived() -> None:
+    op, clock = download()
+    op.start()
+    op.receive(Count(3))
+    op.receive(Item(items(3)[0]))
+    while not op.finished:
+        run_until_timeout(op, clock)
+    assert isinstance(op.error, TransferTimeout)
+    assert "received 1 of 3 items" in str(op.error)
+
+
+# --------------------------------------------------------------------------- clear, set current
+
+
+def test_clear_all_finishes_on_ack() -> None:
+    op = ClearOp(ALL_TYPES, timing=TIMING, clock=FakeClock())
+    assert op.start() == [ClearAll(ALL_TYPES)]
+    op.receive(Ack(0, MissionType.MISSION))
+    assert op.state is OpState.DONE
+
+
+def test_clear_resends_and_reports_refusal() -> None:
+    clock = FakeClock()
+    op = ClearOp(MissionType.FENCE, timing=TIMING, clock=clock)
+    op.start()
+    clock.advance(TIMING.rto_initial_s)
+    assert op.poll() == [ClearAll(MissionType.FENCE)]
+    op.receive(Ack(1, MissionType.MISSION))  # for another list: not ours
+    assert op.state is OpState.RUNNING
+    op.receive(Ack(1, MissionType.FENCE))
+    assert isinstance(op.error, MissionRejected)
+
+
+def test_set_current_waits_for_mission_current_with_that_seq() -> None:
+    clock = FakeClock()
+    op = SetCurrentOp(3, timing=TIMING, clock=clock)
+    assert op.start() == [SetCurrent(3)]
+    op.receive(Current(0))
+    assert op.state is OpState.RUNNING
+    clock.advance(TIMING.rto_initial_s)
+    assert op.poll() == [SetCurrent(3)]
+    op.receive(Current(3))
+    assert op.state is OpState.DONE
+
+
+def test_set_current_times_out_with_clear_error() -> None:
+    clock = FakeClock()
+    op = SetCurrentOp(2, timing=TIMING, clock=clock)
+    op.start()
+    while not op.finished:
+        clock.now = op.deadline
+        op.poll()
+    assert isinstance(op.error, TransferTimeout)
+    assert "seq 2" in str(op.error)
