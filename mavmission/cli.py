@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from mavmission import __version__
 from mavmission.errors import MavmissionError
@@ -138,6 +139,204 @@ def _cmd_show(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- link
 
 
+def _add_link_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--signing-key",
+        metavar="FILE",
+        help="MAVLink 2 signing key: 64 hex digits, or a passphrase (hashed with SHA-256 "
+        "as MAVProxy does)",
+    )
+    p.add_argument("--target-system", type=int, metavar="N", help="vehicle system id")
+    p.add_argument("--target-component", type=int, metavar="N", help="vehicle component id")
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="seconds to wait for the vehicle heartbeat, and without progress during a "
+        "transfer, before giving up (default 10)",
+    )
+
+
+def _add_upload(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "upload",
+        help="upload a .plan or .waypoints file to a vehicle and verify it",
+        description="Upload the mission (and fence and rally) of FILE over the MAVLink "
+        "mission protocol, then read it back and compare. Exit 4 on link failures.",
+    )
+    p.add_argument("file", metavar="FILE", help="mission file (.plan or .waypoints)")
+    p.add_argument(
+        "url", metavar="URL", help="udpin:HOST:PORT, udpout:, tcp:, tcpin: or DEVICE[,BAUD]"
+    )
+    p.add_argument("--no-verify", action="store_true", help="skip the read-back check")
+    _add_link_options(p)
+    p.set_defaults(handler=_cmd_upload)
+
+
+def _add_download(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "download",
+        help="download the vehicle's mission to a .plan or .waypoints file",
+        description="Download the mission, fence and rally lists and write them to FILE.",
+    )
+    p.add_argument(
+        "url", metavar="URL", help="udpin:HOST:PORT, udpout:, tcp:, tcpin: or DEVICE[,BAUD]"
+    )
+    p.add_argument("-o", "--output", required=True, metavar="FILE", help=".plan or .waypoints")
+    _add_link_options(p)
+    p.set_defaults(handler=_cmd_download)
+
+
+def _add_clear(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "clear",
+        help="clear the vehicle's mission, fence and rally lists",
+        description="Send MISSION_CLEAR_ALL (all lists) and wait for the vehicle's ACK.",
+    )
+    p.add_argument(
+        "url", metavar="URL", help="udpin:HOST:PORT, udpout:, tcp:, tcpin: or DEVICE[,BAUD]"
+    )
+    _add_link_options(p)
+    p.set_defaults(handler=_cmd_clear)
+
+
+def _link_setup(args: argparse.Namespace) -> tuple[Any, Any]:
+    """Validate URL, key and timeout before any socket opens (bad input exits 2)."""
+    from mavmission.errors import InputError
+    from mavmission.link import load_signing_key, parse_url
+    from mavmission.protocol import Timing
+
+    parse_url(args.url)
+    if not args.timeout > 0:
+        raise InputError(f"--timeout must be positive (got {args.timeout})")
+    for name in ("target_system", "target_component"):
+        value = getattr(args, name)
+        if value is not None and not 1 <= value <= 255:
+            raise InputError(f"--{name.replace('_', '-')} must be 1-255 (got {value})")
+    key = load_signing_key(args.signing_key) if args.signing_key else None
+    return key, Timing(silence_s=args.timeout)
+
+
+class _ProgressView:
+    """Renders the library's progress callback: a rich bar on a TTY, plain lines otherwise."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self._bar: Any = None
+        self._task: Any = None
+        self._phase = ""
+        self._last_tenth = -1
+
+    def __call__(self, phase: str, done: int, total: int) -> None:
+        if phase != self._phase:
+            self.close()
+            self._phase, self._last_tenth = phase, -1
+            if self.tty:
+                from rich.progress import Progress
+
+                self._bar = Progress(transient=False, console=None)
+                self._bar.start()
+                self._task = self._bar.add_task(phase, total=max(total, 1))
+        if self._bar is not None:
+            self._bar.update(self._task, completed=done, total=max(total, 1))
+            return
+        tenth = 10 if total == 0 else (10 * done) // total
+        if tenth != self._last_tenth:
+            self._last_tenth = tenth
+            sys.stderr.write(f"mavmission: {phase}: {done}/{total}\n")
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
+
+
+def _cmd_upload(args: argparse.Namespace) -> int:
+    from mavmission.link import connect, upload_mission
+    from mavmission.missionfile import read_mission_file
+    from mavmission.protocol import type_name
+
+    mission = read_mission_file(args.file)  # bad files fail before any socket opens
+    key, timing = _link_setup(args)
+    view = _ProgressView()
+    try:
+        with connect(
+            args.url,
+            signing_key=key,
+            heartbeat_timeout_s=args.timeout,
+            target_system=args.target_system,
+            target_component=args.target_component,
+        ) as conn:
+            if conn.firmware != mission.firmware:
+                # Re-read for the vehicle's flavour: home at seq 0 on ArduPilot only.
+                mission = read_mission_file(args.file, firmware=conn.firmware)
+            report = upload_mission(
+                conn, mission, verify=not args.no_verify, timing=timing, progress=view
+            )
+    finally:
+        view.close()
+    lists = ", ".join(f"{r.count} {type_name(r.mission_type)}" for r in report.lists)
+    check = "verified by read-back" if all(r.verified for r in report.lists) else "not verified"
+    print(
+        f"uploaded {lists} items to system {report.target_system} ({report.firmware}) on "
+        f"{report.url}: {check} ({report.seconds:.2f} s)"
+    )
+    for r in report.lists:
+        if r.ack_lost:
+            print(
+                f"note: the final MISSION_ACK for the {type_name(r.mission_type)} list was lost; "
+                "the read-back matched, so the upload is complete"
+            )
+    for text in report.statustext:
+        print(f"vehicle: {text}")
+    return EXIT_OK
+
+
+def _cmd_download(args: argparse.Namespace) -> int:
+    from mavmission.link import connect, download_mission
+    from mavmission.missionfile import file_kind, lost_in, write_mission_file
+
+    file_kind(args.output)  # an unknown suffix fails before any socket opens
+    key, timing = _link_setup(args)
+    view = _ProgressView()
+    try:
+        with connect(
+            args.url,
+            signing_key=key,
+            heartbeat_timeout_s=args.timeout,
+            target_system=args.target_system,
+            target_component=args.target_component,
+        ) as conn:
+            mission = download_mission(conn, timing=timing, progress=view)
+    finally:
+        view.close()
+    write_mission_file(args.output, mission)
+    for note in (*mission.warnings, *lost_in(args.output, mission)):
+        print(f"note: {note}")
+    print(
+        f"downloaded {len(mission.items)} mission, {len(mission.fence)} fence, "
+        f"{len(mission.rally)} rally items ({mission.firmware}) to {args.output}"
+    )
+    return EXIT_OK
+
+
+def _cmd_clear(args: argparse.Namespace) -> int:
+    from mavmission.link import clear_mission, connect
+
+    key, timing = _link_setup(args)
+    with connect(
+        args.url,
+        signing_key=key,
+        heartbeat_timeout_s=args.timeout,
+        target_system=args.target_system,
+        target_component=args.target_component,
+    ) as conn:
+        clear_mission(conn, timing=timing)
+    print(f"cleared mission, fence and rally on system {conn.target_system} ({args.url})")
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- pipeline
 
 
@@ -147,6 +346,9 @@ _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_validate,
     _add_convert,
     _add_show,
+    _add_upload,
+    _add_download,
+    _add_clear,
 ]
 
 

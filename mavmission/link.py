@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import select
 import struct
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -270,6 +271,8 @@ class Connection:
         self.dropped = 0  # garbage, truncated frames, messages not meant for us
         self._heard: dict[tuple[int, int, str], int] = {}
         self._next_heartbeat = 0.0
+        self._udp = self.endpoint.kind in ("udpin", "udpout")
+        self._queue: list[Any] = []
         try:
             self.master: Any = mavutil.mavlink_connection(
                 self.endpoint.pymavlink,
@@ -345,10 +348,40 @@ class Connection:
 
     def _recv_raw(self, timeout_s: float) -> Any:
         try:
+            if self._udp:
+                return self._recv_datagram(timeout_s)
             return self.master.recv_match(blocking=True, timeout=max(0.0, timeout_s))
         except (mavutil.mavlink.MAVError, struct.error, ValueError, IndexError, TypeError):
             self.dropped += 1
             return None
+
+    def _recv_datagram(self, timeout_s: float) -> Any:
+        """One message from UDP, parsing each datagram on its own.
+
+        pymavlink's parser carries a partial frame over to the next datagram, so one
+        truncated datagram would also swallow the next good one; over UDP every datagram
+        holds whole frames, so a leftover is dropped instead.
+        """
+        if self._queue:
+            return self._queue.pop(0)
+        end = time.monotonic() + max(0.0, timeout_s)
+        mav = self.master.mav
+        while True:
+            remaining = end - time.monotonic()
+            ready, _, _ = select.select([self.master.port], [], [], max(0.0, remaining))
+            if ready:
+                data = self.master.recv()
+                if data:
+                    if mav.buf_len() > 0:
+                        self.dropped += 1
+                    mav.buf = bytearray()
+                    mav.buf_index = 0
+                    mav.expected_length = mavutil.mavlink.HEADER_LEN_V1 + 2
+                    self._queue.extend(mav.parse_buffer(data) or [])
+                    if self._queue:
+                        return self._queue.pop(0)
+            if time.monotonic() >= end:
+                return None
 
     def _note(self, raw: Any) -> None:
         key = (raw.get_srcSystem(), raw.get_srcComponent(), raw.get_type())
