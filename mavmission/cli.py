@@ -72,6 +72,87 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- planner
 
 
+def _nonneg_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
+def _pos_float(text: str) -> float:
+    value = _nonneg_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def _add_plan(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "plan",
+        help="plan a collision-free path through an obstacle map",
+        description=(
+            "Plan a path minimising length + turn_cost x turns. Exit 0 with a path, 3 when no "
+            "path exists or none was found (the reason says which), 2 on bad input."
+        ),
+    )
+    p.add_argument("map", metavar="MAP.yaml", help="obstacle map")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument(
+        "--algorithm", choices=("optimal", "seed"), default=None, help="override the map's"
+    )
+    p.add_argument(
+        "--turn-cost", type=_nonneg_float, default=None, metavar="X", help="cost of one turn"
+    )
+    p.add_argument(
+        "--time-limit", type=_pos_float, default=None, metavar="S", help="budget in seconds"
+    )
+    p.add_argument("--plot", metavar="FILE", default=None, help="draw the plan (.png or .svg)")
+    p.set_defaults(handler=_cmd_plan)
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    import json
+
+    from mavmission.errors import InputError, NoPathError
+    from mavmission.mapfile import load_map
+    from mavmission.planner import plan
+    from mavmission.problem import Problem
+
+    if args.plot is not None and not str(args.plot).lower().endswith((".png", ".svg")):
+        raise InputError(f"--plot {args.plot}: expected a file name ending in .png or .svg")
+    spec = load_map(args.map)
+    problem = Problem.from_map(spec, turn_cost=args.turn_cost, time_limit=args.time_limit)
+    algorithm = args.algorithm or spec.planner.algorithm
+    result = plan(problem, algorithm)
+    if args.plot is not None and result.found:
+        try:
+            from mavmission.plot import plot_plan  # type: ignore[import-not-found,unused-ignore]
+        except ImportError:
+            raise InputError(
+                "--plot: plotting is not available (mavmission.plot missing)"
+            ) from None
+        plot_plan(problem, result, args.plot, title=spec.name)
+    if args.json:
+        print(json.dumps(result.to_json(), allow_nan=False))
+        return EXIT_OK if result.found else EXIT_NO_PATH
+    if not result.found:
+        raise NoPathError(result.reason or result.status.value)
+    gap = f"{result.gap:.3f}" if result.lower_bound > 0 else "unknown"
+    print(
+        f"{args.map}: {result.algorithm}: {len(result.waypoints)} waypoints, "
+        f"{result.turns} turns, length {result.length:.2f} m, "
+        f"cost {result.cost:.2f} = {result.length:.2f} + {result.turns} x {problem.turn_cost:g}"
+    )
+    print(
+        f"  lower bound {result.lower_bound:.2f} (gap {gap}), {result.status.value} "
+        f"in {result.time_s:.2f} s" + (f", plot: {args.plot}" if args.plot else "")
+    )
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- mission files
 
 
@@ -85,6 +166,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_validate,
+    _add_plan,
 ]
 
 
