@@ -39,6 +39,9 @@ from mavmission.lowerbound import (
 from mavmission.problem import PlanResult, PlanStatus, Point, Problem
 from mavmission.spatial import Obstacles
 
+Done = Callable[..., PlanResult]
+Vec = np.ndarray[Any, Any]
+
 __all__ = ["SearchParams", "plan_optimal", "refine_path", "turn_angles_deg"]
 
 
@@ -156,18 +159,12 @@ def _in_workspace(problem: Problem, p: np.ndarray) -> bool:
 
 
 def _default_params(n: int, dim: int) -> SearchParams:
-    if n <= 200:
-        return SearchParams(rays=720, beam=100, levels=14)
     if n <= 1500:
-        return SearchParams(rays=720, beam=60, levels=14)
-    return SearchParams(rays=720, beam=50, levels=16)
+        return SearchParams(rays=360, beam=100, levels=16)
+    return SearchParams(rays=360, beam=60, levels=18)
 
 
 # =============================================================================== 2D
-
-
-Done = Callable[..., PlanResult]
-Vec = np.ndarray[Any, Any]
 
 
 def _plan_2d(
@@ -186,9 +183,10 @@ def _plan_2d(
             PlanStatus.NO_PATH, None, math.inf, enc.reason(problem), certificate="enclosure"
         )
     now = time.monotonic()
-    budget = deadline - now
-    lb_deadline = now + min(0.35 * budget, 0.25 + 0.0006 * obs.n)
-    lbres = length_bound_2d(problem, lb_deadline)
+    # Aim for a fraction of a second (the hard limit is the map's time_limit): bound first,
+    # then the search, then polishing.
+    target = min(max(0.0, deadline - now), 0.35 + 0.00045 * obs.n)
+    lbres = length_bound_2d(problem, now + 0.25 * target)
     if not lbres.feasible:
         return done(
             PlanStatus.NO_PATH,
@@ -204,11 +202,12 @@ def _plan_2d(
         start,
         goal,
         tc,
-        deadline - 0.25 * max(0.0, deadline - time.monotonic()),
+        min(deadline, now + 0.75 * target),
         p,
         problem.max_turn_deg,
+        hard_deadline=deadline,
     )
-    best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, deadline)
+    best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, now + target, deadline)
     stats = {
         "length_bound": lbres.length,
         "length_bound_exact": lbres.exact,
@@ -227,14 +226,20 @@ def _plan_2d(
 
 
 def _polish(
-    paths: list[list[Vec]], obs: Obstacles, tc: float, max_turn: float | None, deadline: float
+    paths: list[list[Vec]],
+    obs: Obstacles,
+    tc: float,
+    max_turn: float | None,
+    soft: float,
+    hard: float,
 ) -> tuple[list[Vec] | None, float]:
+    """Refine the raw paths (cheapest first) until the soft deadline; keep the best."""
     best: list[Vec] | None = None
     best_cost = math.inf
     for k, path in enumerate(paths):
-        if k > 0 and time.monotonic() > deadline:
+        if k > 0 and time.monotonic() > soft:
             break
-        ref = refine_path(path, obs, tc, max_turn, deadline)
+        ref = refine_path(path, obs, tc, max_turn, hard if k == 0 else min(hard, soft + 0.1))
         if not obs.path_free(ref) or not _turn_ok(ref, max_turn):
             continue
         c = _cost(ref, tc)
@@ -243,148 +248,235 @@ def _polish(
     return best, best_cost
 
 
+class _Tree:
+    """One side of the bidirectional fan search (rooted at start or at goal)."""
+
+    def __init__(
+        self,
+        obs: Obstacles,
+        root: Vec,
+        other: Vec,
+        tc: float,
+        params: SearchParams,
+        grid: tuple[Vec, float, Vec],
+        max_turn: float | None,
+    ) -> None:
+        self.obs, self.root, self.other, self.tc, self.params = obs, root, other, tc, params
+        self.lo, self.cs, self.shape = grid
+        self.max_turn = max_turn
+        ncell = int(self.shape[0] * self.shape[1])
+        self.best_g = np.full(ncell, np.inf)
+        self.best_node = np.full(ncell, -1, dtype=np.int64)
+        self.pts: list[Vec] = [root]
+        self.parent: list[int] = [-1]
+        self.g: list[float] = [0.0]
+        self.anchors = np.array([0])
+        c0 = self.cell_id(root[None, :])[0]
+        self.best_g[c0] = 0.0
+        self.best_node[c0] = 0
+        self.level = 0
+        kg = 4096
+        self.kg = kg
+        _, self.ofree = obs.fan(other, kg)
+        self.dtheta = 2 * math.pi / params.rays
+
+    def cell_id(self, pts: Vec) -> Vec:
+        cell = np.clip(((pts - self.lo) / self.cs).astype(int), 0, self.shape - 1)
+        return np.asarray(cell[:, 0] * self.shape[1] + cell[:, 1])
+
+    def sees_other_approx(self, pts: Vec) -> Vec:
+        rel = pts - self.other
+        ang = np.mod(np.arctan2(rel[:, 1], rel[:, 0]), 2 * math.pi)
+        k = np.mod(np.rint(ang / (2 * math.pi / self.kg)).astype(int), self.kg)
+        return np.asarray(np.hypot(rel[:, 0], rel[:, 1]) <= self.ofree[k])
+
+    def chain(self, node: int) -> list[Vec]:
+        out = []
+        while node >= 0:
+            out.append(self.pts[node])
+            node = self.parent[node]
+        return out[::-1]
+
+    def closing(self) -> list[tuple[float, int]]:
+        """Anchors that see the other root exactly: (total cost, node)."""
+        if not len(self.anchors):
+            return []
+        apts = np.array([self.pts[a] for a in self.anchors])
+        vis = self.obs.visible_from(self.other, apts)
+        out = []
+        for a, ok, pt in zip(self.anchors, vis, apts, strict=True):
+            if not ok:
+                continue
+            a = int(a)
+            if self.max_turn is not None and a != 0:
+                trial = [self.pts[self.parent[a]], pt, self.other]
+                if not _turn_ok(trial, self.max_turn):
+                    continue
+            turn = self.tc if a != 0 else 0.0
+            out.append((self.g[a] + float(np.linalg.norm(self.other - pt)) + turn, a))
+        return out
+
+    def expand(
+        self, ub: float, other: _Tree | None, deadline: float
+    ) -> list[tuple[float, int, int]]:
+        """One turn level; returns joins (approximate total, my node, other's node)."""
+        tc, cs, params = self.tc, self.cs, self.params
+        phase = (self.level * 0.37 % 1.0) * self.dtheta
+        self.level += 1
+        if not len(self.anchors) or time.monotonic() > deadline:
+            self.anchors = np.zeros(0, int)
+            return []
+        anchors = self.anchors
+        apts = np.array([self.pts[int(a)] for a in anchors])
+        ag = np.array([self.g[int(a)] for a in anchors])
+        dirs, free = self.obs.fans(apts, params.rays, phase=phase)
+        usable = free - 1e-5
+        if self.max_turn is not None:
+            par = np.array([self.parent[int(a)] for a in anchors])
+            has = par >= 0
+            if np.any(has):
+                inc = apts[has] - np.array([self.pts[int(x)] for x in par[has]])
+                inc = inc / np.maximum(1e-12, np.linalg.norm(inc, axis=1))[:, None]
+                allowed = inc @ dirs.T >= math.cos(math.radians(self.max_turn)) - 1e-9
+                sub = usable[has]
+                sub[~allowed] = 0.0
+                usable[has] = sub
+        n_s = np.floor(usable / cs).astype(int)
+        n_s = np.where(usable > 0.3 * cs, n_s + 1, 0).reshape(-1)
+        total_s = int(n_s.sum())
+        if total_s == 0:
+            self.anchors = np.zeros(0, int)
+            return []
+        flat = np.repeat(np.arange(len(n_s)), n_s)
+        offs = np.arange(total_s) - np.repeat(np.cumsum(n_s) - n_s, n_s)
+        last = offs == np.repeat(n_s - 1, n_s)
+        # Thin samples where neighbouring rays are much closer than a cell (same cells).
+        tj = cs * (offs + 1.0)
+        mj = np.maximum(1, 2 ** np.floor(np.log2(np.maximum(1.0, cs / (2 * tj * self.dtheta)))))
+        keep_s = last | (np.mod(flat % params.rays, mj.astype(np.int64)) == 0)
+        flat, offs, last = flat[keep_s], offs[keep_s], last[keep_s]
+        uflat = usable.reshape(-1)[flat]
+        t = np.minimum(np.where(last, uflat, (offs + 1) * cs), uflat)
+        ai, ri = np.divmod(flat, params.rays)
+        P = apts[ai] + t[:, None] * dirs[ri]
+        turn = np.where(anchors == 0, 0.0, tc)
+        G = ag[ai] + turn[ai] + t
+        PAR = anchors[ai]
+        h = np.hypot(*(self.other - P).T)
+        keep = G + h + tc < ub - 1e-9
+        P, G, PAR = P[keep], G[keep], PAR[keep]
+        if not len(P):
+            self.anchors = np.zeros(0, int)
+            return []
+        cid = self.cell_id(P)
+        order = np.argsort(cid * 1e7 + G, kind="stable")
+        cid_o = cid[order]
+        first = np.ones(len(order), bool)
+        first[1:] = cid_o[1:] != cid_o[:-1]
+        sel = order[first]
+        sel = sel[G[sel] < self.best_g[cid[sel]] - 1e-9]
+        if not len(sel):
+            self.anchors = np.zeros(0, int)
+            return []
+        P, G, PAR, cid = P[sel], G[sel], PAR[sel], cid[sel]
+        base = len(self.pts)
+        self.pts.extend(P)
+        self.parent.extend(int(x) for x in PAR)
+        self.g.extend(float(x) for x in G)
+        new_nodes = base + np.arange(len(P))
+        self.best_g[cid] = G
+        self.best_node[cid] = new_nodes
+        # Estimated cost to go: the other tree's cost in this cell when it has been there.
+        h = np.hypot(*(self.other - P).T) + tc
+        h = h + tc * ~self.sees_other_approx(P)
+        joins: list[tuple[float, int, int]] = []
+        if other is not None:
+            og = other.best_g[cid]
+            met = np.isfinite(og)
+            h = np.where(met, np.maximum(og + tc, h - tc), h)
+            for k in np.nonzero(met)[0]:
+                joins.append(
+                    (float(G[k] + og[k] + tc), int(new_nodes[k]), int(other.best_node[cid[k]]))
+                )
+        f = G + h
+        order_f = np.argsort(f, kind="stable")
+        beam = params.beam
+        pick = list(order_f[: beam // 2])
+        cells = np.stack(np.divmod(cid[order_f], self.shape[1]), axis=1)
+        coarse = (cells[:, 0] // 4) * (self.shape[1] // 4 + 1) + cells[:, 1] // 4
+        _, first_idx = np.unique(coarse, return_index=True)
+        chosen = {int(x) for x in pick}
+        for x in order_f[np.sort(first_idx)]:
+            if len(chosen) >= beam:
+                break
+            chosen.add(int(x))
+        for x in order_f:
+            if len(chosen) >= beam:
+                break
+            chosen.add(int(x))
+        chosen_l = sorted(chosen, key=lambda x: float(f[x]))
+        self.anchors = new_nodes[chosen_l]
+        return joins
+
+
 def fan_search(
     obs: Obstacles,
-    start: np.ndarray,
-    goal: np.ndarray,
+    start: Vec,
+    goal: Vec,
     tc: float,
     deadline: float,
     params: SearchParams,
     max_turn: float | None = None,
     n_paths: int = 4,
-) -> list[list[np.ndarray]]:
-    """Turn-level beam search over exact ray fans; returns a few cheapest raw paths."""
+    hard_deadline: float | None = None,
+) -> list[list[Vec]]:
+    """Bidirectional turn-level beam search over exact ray fans; a few cheapest raw paths."""
+    hard_deadline = deadline if hard_deadline is None else max(deadline, hard_deadline)
     lo, hi = obs.search_lo, obs.search_hi
     ext = hi - lo
     cs = float(max(ext) * params.cell_frac)
     shape = np.maximum(1, np.ceil(ext / cs).astype(int))
-    best_g = np.full(int(shape[0] * shape[1]), np.inf)
-    # Goal fan: a cheap (approximate) "sees the goal" for the heuristic only.
-    kg = 4096
-    _, gfree = obs.fan(goal, kg)
-
-    def sees_goal_approx(pts: np.ndarray) -> np.ndarray:
-        rel = pts - goal
-        ang = np.mod(np.arctan2(rel[:, 1], rel[:, 0]), 2 * math.pi)
-        k = np.mod(np.rint(ang / (2 * math.pi / kg)).astype(int), kg)
-        return np.asarray(np.hypot(rel[:, 0], rel[:, 1]) <= gfree[k])
-
-    node_pts = [start]
-    node_parent = [-1]
-    node_g = [0.0]
-    anchors = np.array([0])
-    done_paths: list[tuple[float, int]] = []
+    grid = (lo, cs, shape)
+    fwd = _Tree(obs, start, goal, tc, params, grid, max_turn)
+    rev = _Tree(obs, goal, start, tc, params, grid, max_turn)
+    found: list[tuple[float, str, int, int]] = []
     ub = math.inf
-    eps = 1e-6
     for _level in range(params.levels):
-        if not len(anchors):
-            break
-        apts = np.array([node_pts[a] for a in anchors])
-        ag = np.array([node_g[a] for a in anchors])
-        # Anchors that see the goal close a path (exact test).
-        vis = obs.visible_from(goal, apts)
-        for a, ok, gval, pt in zip(anchors, vis, ag, apts, strict=True):
-            if not ok:
+        progressed = False
+        # The soft deadline only counts once some path is known; then the hard one.
+        limit = deadline if found else hard_deadline
+        for me, other, tag in ((fwd, rev, "f"), (rev, fwd, "r")):
+            if time.monotonic() > limit or not len(me.anchors):
                 continue
-            total = gval + float(np.linalg.norm(goal - pt)) + (tc if a != 0 else 0.0)
-            if max_turn is not None and a != 0:
-                par = node_parent[a]
-                trial = [node_pts[par], pt, goal] if par >= 0 else None
-                if trial is not None and not _turn_ok(trial, max_turn):
-                    continue
-            done_paths.append((total, int(a)))
-            ub = min(ub, total)
-        if time.monotonic() > deadline:
+            for total, a in me.closing():
+                found.append((total, tag, a, -1))
+                ub = min(ub, total)
+            joins = me.expand(ub, other, limit)
+            joins.sort()
+            for total, a, b in joins[:20]:
+                found.append((total, tag + "j", a, b))
+                ub = min(ub, total + 2 * cs + tc)
+            progressed = progressed or bool(len(me.anchors))
+        if not progressed or time.monotonic() > (deadline if found else hard_deadline):
             break
-        cand_p = []
-        cand_g = []
-        cand_par = []
-        for a, gval, pt in zip(anchors, ag, apts, strict=True):
-            if time.monotonic() > deadline:
-                break
-            ang, free = obs.fan(
-                pt, params.rays, phase=(_level * 0.37 % 1.0) * 2 * math.pi / params.rays
-            )
-            dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-            if max_turn is not None and a != 0:
-                inc = pt - node_pts[node_parent[a]]
-                inc = inc / max(1e-12, float(np.linalg.norm(inc)))
-                keep = dirs @ inc >= math.cos(math.radians(max_turn)) - 1e-9
-                dirs, free = dirs[keep], free[keep]
-            usable = free - 10 * eps
-            n_s = np.floor(usable / cs).astype(int)
-            n_s = np.where(usable > 0.3 * cs, n_s + 1, 0)
-            total_s = int(n_s.sum())
-            if total_s == 0:
-                continue
-            ray = np.repeat(np.arange(len(free)), n_s)
-            offs = np.arange(total_s) - np.repeat(np.cumsum(n_s) - n_s, n_s)
-            last = offs == np.repeat(n_s - 1, n_s)
-            t = np.where(last, usable[ray], (offs + 1) * cs)
-            t = np.minimum(t, usable[ray])
-            pts = pt + t[:, None] * dirs[ray]
-            turn = tc if a != 0 else 0.0
-            cand_p.append(pts)
-            cand_g.append(gval + turn + t)
-            cand_par.append(np.full(len(t), a))
-        if not cand_p:
-            break
-        P = np.concatenate(cand_p)
-        G = np.concatenate(cand_g)
-        PAR = np.concatenate(cand_par)
-        h = np.hypot(*(goal - P).T)
-        f = G + h + tc * ~sees_goal_approx(P) + tc  # +tc: reaching the goal from a new vertex
-        keep = f < ub - 1e-9
-        P, G, PAR, f = P[keep], G[keep], PAR[keep], f[keep]
-        if not len(P):
-            break
-        cell = np.clip(((P - lo) / cs).astype(int), 0, shape - 1)
-        cid = cell[:, 0] * shape[1] + cell[:, 1]
-        order = np.lexsort((G, cid))
-        cid_o = cid[order]
-        first = np.ones(len(order), bool)
-        first[1:] = cid_o[1:] != cid_o[:-1]
-        sel = order[first]
-        improved = G[sel] < best_g[cid[sel]] - 1e-9
-        sel = sel[improved]
-        if not len(sel):
-            break
-        best_g[cid[sel]] = G[sel]
-        # Beam: half by f, half by f among one candidate per coarse block (diversity).
-        fsel = f[sel]
-        order_f = sel[np.argsort(fsel, kind="stable")]
-        pick = list(order_f[: params.beam // 2])
-        coarse = (cell[order_f, 0] // 4) * (shape[1] // 4 + 1) + cell[order_f, 1] // 4
-        _, first_idx = np.unique(coarse, return_index=True)
-        diverse = order_f[np.sort(first_idx)]
-        chosen = set(int(x) for x in pick)
-        for x in diverse:
-            if len(chosen) >= params.beam:
-                break
-            chosen.add(int(x))
-        for x in order_f:
-            if len(chosen) >= params.beam:
-                break
-            chosen.add(int(x))
-        chosen_l = sorted(chosen, key=lambda x: float(f[x]))
-        new_anchors = []
-        for x in chosen_l:
-            node_pts.append(P[x])
-            node_parent.append(int(PAR[x]))
-            node_g.append(float(G[x]))
-            new_anchors.append(len(node_pts) - 1)
-        anchors = np.array(new_anchors)
-    done_paths.sort()
-    out = []
-    for _total, a in done_paths[: n_paths * 3]:
-        chain = [goal]
-        x = a
-        while x >= 0:
-            chain.append(node_pts[x])
-            x = node_parent[x]
-        path = chain[::-1]
-        if obs.path_free(path):
-            out.append([np.asarray(q, float) for q in path])
+    found.sort(key=lambda x: x[0])
+    out: list[list[Vec]] = []
+    seen: set[tuple[str, int, int]] = set()
+    for _total, tag, a, b in found:
+        if (tag, a, b) in seen:
+            continue
+        seen.add((tag, a, b))
+        if tag == "f":
+            path = [*fwd.chain(a), goal]
+        elif tag == "r":
+            path = [start, *rev.chain(a)[::-1]]
+        elif tag == "fj":
+            path = fwd.chain(a) + rev.chain(b)[::-1]
+        else:
+            path = fwd.chain(b) + rev.chain(a)[::-1]
+        path = [np.asarray(q, float) for q in path]
+        if obs.path_free(path) and _turn_ok(path, max_turn):
+            out.append(path)
         if len(out) >= n_paths:
             break
     return out
@@ -422,7 +514,7 @@ def refine_path(
         pts = _merge_vertices(pts, obs, tc, max_turn)
         step = scale
         dirs_arr = np.array(base_dirs)
-        while step > 1e-4 * scale and time.monotonic() <= deadline:
+        while step > 3e-4 * scale and time.monotonic() <= deadline:
             moved = False
             for i in range(1, len(pts) - 1):
                 a, v, b = pts[i - 1], pts[i], pts[i + 1]
@@ -608,7 +700,7 @@ def _plan_3d(
             if obs.path_free(path3):
                 candidates.append(path3)
     candidates.sort(key=lambda pth: _cost(pth, tc))
-    best, best_cost = _polish(candidates[:4], obs, tc, problem.max_turn_deg, deadline)
+    best, best_cost = _polish(candidates[:4], obs, tc, problem.max_turn_deg, deadline, deadline)
     stats = {"length_bound": lower - tc, "min_turns": 1, "planes": n_planes}
     if best is None:
         why = "no path found in the search planes within the time limit"

@@ -58,6 +58,7 @@ class Obstacles:
             norms = np.linalg.norm(a_mat, axis=1)
             self.A = a_mat / norms[:, None]
             self.b = np.asarray(halfplanes[1], float) / norms - margin
+        self._dirs: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
         #: Box that bounds rays and the search grid even when the map has no bounds.
         self.search_lo = np.asarray(search_box[0], float)
         self.search_hi = np.asarray(search_box[1], float)
@@ -305,11 +306,20 @@ class Obstacles:
         Returns (angles, free distances); rays end at the first obstacle or at the search box.
         """
         step = TWO_PI / k
-        ang = phase + step * np.arange(k)
-        dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
-        free = box_exit_distance(q, dirs, self.search_lo, self.search_hi)
+        key = (k, phase)
+        cached = self._dirs.get(key)
+        if cached is None:
+            ang = phase + step * np.arange(k)
+            cached = (ang, np.stack([np.cos(ang), np.sin(ang)], axis=1))
+            if len(self._dirs) > 64:
+                self._dirs.clear()
+            self._dirs[key] = cached
+        ang, dirs = cached
         if self.A is not None and self.b is not None:
-            free = np.minimum(free, halfplane_exit_distance(q, dirs, self.A, self.b))
+            free = halfplane_exit_distance(q, dirs, self.A, self.b)
+            free = np.minimum(free, 4.0 * float(np.max(self.search_hi - self.search_lo)))
+        else:
+            free = box_exit_distance(q, dirs, self.search_lo, self.search_hi)
         if not self.n:
             return ang, free
         rel = self.c - q
@@ -339,6 +349,56 @@ class Obstacles:
         hitd = dj * np.cos(psi) - np.sqrt(np.maximum(0.0, rr * rr - s * s))
         np.minimum.at(free, np.mod(ray, k), np.maximum(hitd, 0.0))
         return ang, free
+
+    def fans(self, qs: np.ndarray, k: int, phase: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`fan` for many points at once: (directions (k, 2), free (m, k))."""
+        qs = np.asarray(qs, float).reshape(-1, 2)
+        m = len(qs)
+        step = TWO_PI / k
+        ang = phase + step * np.arange(k)
+        dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        if self.A is not None and self.b is not None:
+            speed = dirs @ self.A.T  # (k, h)
+            slack = self.b[None, :] - qs @ self.A.T  # (m, h)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                tt = np.where(speed[None, :, :] > 0, slack[:, None, :] / speed[None, :, :], np.inf)
+            free = np.maximum(0.0, tt.min(axis=2))
+            free = np.minimum(free, 4.0 * float(np.max(self.search_hi - self.search_lo)))
+        else:
+            free = np.stack(
+                [box_exit_distance(q, dirs, self.search_lo, self.search_hi) for q in qs]
+            )
+        if not self.n or not m:
+            return dirs, free
+        rel = self.c[None, :, :] - qs[:, None, :]  # (m, n, 2)
+        d = np.hypot(rel[..., 0], rel[..., 1])
+        inside = np.any(d < self.r[None, :], axis=1)
+        free[inside] = 0.0
+        near = (d - self.r[None, :] < free.max(axis=1)[:, None]) & ~inside[:, None]
+        qi, di = np.nonzero(near)
+        if not len(qi):
+            return dirs, free
+        dd = d[qi, di]
+        theta = np.arctan2(rel[qi, di, 1], rel[qi, di, 0])
+        rr_all = self.r[di]
+        alpha = np.arcsin(np.minimum(1.0, rr_all / dd))
+        i0 = np.ceil((theta - alpha - phase) / step).astype(np.int64)
+        i1 = np.floor((theta + alpha - phase) / step).astype(np.int64)
+        cnt = np.maximum(0, i1 - i0 + 1)
+        total = int(cnt.sum())
+        if total == 0:
+            return dirs, free
+        pair = np.repeat(np.arange(len(qi)), cnt)
+        offs = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        ray = i0[pair] + offs
+        psi = phase + ray * step - theta[pair]
+        dj = dd[pair]
+        sn = dj * np.sin(psi)
+        rr = rr_all[pair]
+        hitd = dj * np.cos(psi) - np.sqrt(np.maximum(0.0, rr * rr - sn * sn))
+        flat = free.reshape(-1)
+        np.minimum.at(flat, qi[pair] * k + np.mod(ray, k), np.maximum(hitd, 0.0))
+        return dirs, flat.reshape(m, k)
 
 
 def box_exit_distance(
