@@ -1,0 +1,716 @@
+"""The ``optimal`` planner: low ``length + turn_cost x turns`` paths with a certified bound.
+
+2D, in four steps (see docs/planner.md):
+
+1. Proofs first: start/goal inside an obstacle or outside the bounds, or a chain of
+   overlapping discs separating them (:func:`lowerbound.enclosure_2d`) -> "no path".
+2. Lower bound: exact shortest length among the discs (lazy tangent graph) + turn_cost x
+   (1 if the straight segment is blocked).
+3. Turn-level beam search over exact ray fans: from every anchor point, cast ``K`` rays
+   (free length exact per ray), put candidate turning points along every ray, keep the
+   cheapest candidate per grid cell (cost so far = length + turn_cost per turn) and expand the
+   most promising cells (cost so far + distance to goal + turn_cost if the goal is not in view)
+   one turn level at a time. Anchors that see the goal close a path.
+4. Local optimisation of the best few paths: drop vertices whose neighbours see each other,
+   merge two vertices into the intersection of their outer segments, and move every vertex
+   (pattern search) while the adjacent segments stay free; keep the cheapest.
+
+3D: the same 2D search in several planes through the start-goal line (a sphere cuts a plane
+in a disc, so a planar path that avoids those discs is valid in space), then the local
+optimisation in 3D.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from mavmission.lowerbound import (
+    enclosure_2d,
+    enclosure_3d,
+    length_bound_2d,
+    length_bound_3d,
+)
+from mavmission.problem import PlanResult, PlanStatus, Point, Problem
+from mavmission.spatial import Obstacles
+
+Done = Callable[..., PlanResult]
+Vec = np.ndarray[Any, Any]
+
+__all__ = ["SearchParams", "plan_optimal", "refine_path", "turn_angles_deg"]
+
+
+@dataclass(frozen=True)
+class SearchParams:
+    """Tuning of the fan beam search (defaults scale with the number of obstacles)."""
+
+    rays: int = 720
+    beam: int = 80
+    levels: int = 14
+    #: Dominance cell size as a fraction of the search box's larger side.
+    cell_frac: float = 1.0 / 90.0
+
+
+def turn_angles_deg(path: list[np.ndarray] | tuple[Point, ...]) -> list[float]:
+    """Heading change at every interior vertex, degrees."""
+    out = []
+    for a, b, c in zip(path[:-2], path[1:-1], path[2:], strict=True):
+        u = np.asarray(b, float) - np.asarray(a, float)
+        v = np.asarray(c, float) - np.asarray(b, float)
+        nu, nv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
+        if nu == 0 or nv == 0:
+            out.append(0.0)
+            continue
+        cosang = max(-1.0, min(1.0, float(u @ v) / (nu * nv)))
+        out.append(math.degrees(math.acos(cosang)))
+    return out
+
+
+def _cost(path: list[np.ndarray], tc: float) -> float:
+    length = sum(float(np.linalg.norm(path[i + 1] - path[i])) for i in range(len(path) - 1))
+    return length + tc * max(0, len(path) - 2)
+
+
+def _turn_ok(path: list[np.ndarray], max_turn: float | None, idx: range | None = None) -> bool:
+    if max_turn is None or len(path) < 3:
+        return True
+    lo = 1 if idx is None else max(1, idx.start)
+    hi = len(path) - 1 if idx is None else min(len(path) - 1, idx.stop)
+    for i in range(lo, hi):
+        u = path[i] - path[i - 1]
+        v = path[i + 1] - path[i]
+        nu, nv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
+        if nu == 0 or nv == 0:
+            continue
+        if float(u @ v) / (nu * nv) < math.cos(math.radians(max_turn)) - 1e-12:
+            return False
+    return True
+
+
+# =============================================================================== entry
+
+
+def plan_optimal(problem: Problem, params: SearchParams | None = None) -> PlanResult:
+    """Plan with the ``optimal`` algorithm; never raises for "no path"."""
+    t0 = time.monotonic()
+    deadline = t0 + max(0.05, problem.time_limit)
+    obs = Obstacles.from_problem(problem)
+    start = np.asarray(problem.start, float)
+    goal = np.asarray(problem.goal, float)
+    tc = float(problem.turn_cost)
+
+    def done(
+        status: PlanStatus, path: list[np.ndarray] | None, lb: float, reason: str, **stats: object
+    ) -> PlanResult:
+        wps: tuple[Point, ...] = ()
+        if path is not None:
+            wps = tuple(tuple(float(v) for v in p) for p in path)
+        return PlanResult(
+            algorithm="optimal",
+            status=status,
+            waypoints=wps,
+            lower_bound=lb,
+            time_s=time.monotonic() - t0,
+            reason=reason,
+            complete=status in (PlanStatus.SOLVED, PlanStatus.NO_PATH),
+            turn_cost=tc,
+            stats=dict(stats),
+        )
+
+    # ---- trivial proofs
+    for name, p in (("start", start), ("goal", goal)):
+        inside = obs.containing(p)
+        if inside:
+            names = ", ".join(problem.label(i) for i in inside[:8])
+            return done(PlanStatus.NO_PATH, None, math.inf, f"{name} is inside obstacle {names}")
+        if not _in_workspace(problem, p):
+            return done(PlanStatus.NO_PATH, None, math.inf, f"{name} is outside the bounds")
+    straight = float(np.linalg.norm(goal - start))
+    if obs.segment_free(start, goal):
+        return done(
+            PlanStatus.SOLVED, [start, goal], straight, "the straight line is free", gap=1.0
+        )
+    if not obs.point_ok(start) or not obs.point_ok(goal):
+        return done(
+            PlanStatus.EXHAUSTED,
+            None,
+            0.0,
+            "start or goal is closer to an obstacle or the bounds than the planning margin",
+        )
+
+    if problem.dim == 2:
+        return _plan_2d(problem, obs, start, goal, deadline, params, done)
+    return _plan_3d(problem, obs, start, goal, deadline, params, done)
+
+
+def _in_workspace(problem: Problem, p: np.ndarray) -> bool:
+    if problem.bounds is not None:
+        lo, hi = problem.bounds
+        if not all(a <= v <= b for v, a, b in zip(p, lo, hi, strict=True)):
+            return False
+    if problem.z_limits is not None and len(p) == 3:
+        return bool(problem.z_limits[0] <= p[2] <= problem.z_limits[1])
+    return True
+
+
+def _default_params(n: int, dim: int) -> SearchParams:
+    if n <= 1500:
+        return SearchParams(rays=360, beam=100, levels=16)
+    return SearchParams(rays=360, beam=60, levels=18)
+
+
+# =============================================================================== 2D
+
+
+def _plan_2d(
+    problem: Problem,
+    obs: Obstacles,
+    start: Vec,
+    goal: Vec,
+    deadline: float,
+    params: SearchParams | None,
+    done: Done,
+) -> PlanResult:
+    tc = float(problem.turn_cost)
+    enc = enclosure_2d(problem)
+    if enc is not None:
+        return done(
+            PlanStatus.NO_PATH, None, math.inf, enc.reason(problem), certificate="enclosure"
+        )
+    now = time.monotonic()
+    # Aim for a fraction of a second (the hard limit is the map's time_limit): bound first,
+    # then the search, then polishing.
+    target = min(max(0.0, deadline - now), 0.35 + 0.00045 * obs.n)
+    lbres = length_bound_2d(problem, now + 0.25 * target)
+    if not lbres.feasible:
+        return done(
+            PlanStatus.NO_PATH,
+            None,
+            math.inf,
+            f"the {lbres.discs} discs near the straight line leave no way from start to goal",
+            certificate="relaxation",
+        )
+    lower = lbres.length + tc
+    p = params or _default_params(obs.n, 2)
+    paths = fan_search(
+        obs,
+        start,
+        goal,
+        tc,
+        min(deadline, now + 0.75 * target),
+        p,
+        problem.max_turn_deg,
+        hard_deadline=deadline,
+    )
+    best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, now + target, deadline)
+    stats = {
+        "length_bound": lbres.length,
+        "length_bound_exact": lbres.exact,
+        "min_turns": 1,
+        "relaxation_discs": lbres.discs,
+    }
+    if best is None:
+        why = "no path found within the time limit"
+        if problem.max_turn_deg is not None:
+            why = f"no path with heading changes <= {problem.max_turn_deg:g} deg was found"
+        status = PlanStatus.TIMEOUT if time.monotonic() >= deadline else PlanStatus.EXHAUSTED
+        return done(status, None, lower, why, **stats)
+    status = PlanStatus.SOLVED if time.monotonic() < deadline else PlanStatus.TIMEOUT
+    gap = best_cost / lower
+    return done(status, best, lower, f"certified gap {gap:.3f}", **stats)
+
+
+def _polish(
+    paths: list[list[Vec]],
+    obs: Obstacles,
+    tc: float,
+    max_turn: float | None,
+    soft: float,
+    hard: float,
+) -> tuple[list[Vec] | None, float]:
+    """Refine the raw paths (cheapest first) until the soft deadline; keep the best."""
+    best: list[Vec] | None = None
+    best_cost = math.inf
+    for k, path in enumerate(paths):
+        if k > 0 and time.monotonic() > soft:
+            break
+        ref = refine_path(path, obs, tc, max_turn, hard if k == 0 else min(hard, soft + 0.1))
+        if not obs.path_free(ref) or not _turn_ok(ref, max_turn):
+            continue
+        c = _cost(ref, tc)
+        if c < best_cost - 1e-9:
+            best, best_cost = ref, c
+    return best, best_cost
+
+
+class _Tree:
+    """One side of the bidirectional fan search (rooted at start or at goal)."""
+
+    def __init__(
+        self,
+        obs: Obstacles,
+        root: Vec,
+        other: Vec,
+        tc: float,
+        params: SearchParams,
+        grid: tuple[Vec, float, Vec],
+        max_turn: float | None,
+    ) -> None:
+        self.obs, self.root, self.other, self.tc, self.params = obs, root, other, tc, params
+        self.lo, self.cs, self.shape = grid
+        self.max_turn = max_turn
+        ncell = int(self.shape[0] * self.shape[1])
+        self.best_g = np.full(ncell, np.inf)
+        self.best_node = np.full(ncell, -1, dtype=np.int64)
+        self.pts: list[Vec] = [root]
+        self.parent: list[int] = [-1]
+        self.g: list[float] = [0.0]
+        self.anchors = np.array([0])
+        c0 = self.cell_id(root[None, :])[0]
+        self.best_g[c0] = 0.0
+        self.best_node[c0] = 0
+        self.level = 0
+        kg = 4096
+        self.kg = kg
+        _, self.ofree = obs.fan(other, kg)
+        self.dtheta = 2 * math.pi / params.rays
+
+    def cell_id(self, pts: Vec) -> Vec:
+        cell = np.clip(((pts - self.lo) / self.cs).astype(int), 0, self.shape - 1)
+        return np.asarray(cell[:, 0] * self.shape[1] + cell[:, 1])
+
+    def sees_other_approx(self, pts: Vec) -> Vec:
+        rel = pts - self.other
+        ang = np.mod(np.arctan2(rel[:, 1], rel[:, 0]), 2 * math.pi)
+        k = np.mod(np.rint(ang / (2 * math.pi / self.kg)).astype(int), self.kg)
+        return np.asarray(np.hypot(rel[:, 0], rel[:, 1]) <= self.ofree[k])
+
+    def chain(self, node: int) -> list[Vec]:
+        out = []
+        while node >= 0:
+            out.append(self.pts[node])
+            node = self.parent[node]
+        return out[::-1]
+
+    def closing(self) -> list[tuple[float, int]]:
+        """Anchors that see the other root exactly: (total cost, node)."""
+        if not len(self.anchors):
+            return []
+        apts = np.array([self.pts[a] for a in self.anchors])
+        vis = self.obs.visible_from(self.other, apts)
+        out = []
+        for a, ok, pt in zip(self.anchors, vis, apts, strict=True):
+            if not ok:
+                continue
+            a = int(a)
+            if self.max_turn is not None and a != 0:
+                trial = [self.pts[self.parent[a]], pt, self.other]
+                if not _turn_ok(trial, self.max_turn):
+                    continue
+            turn = self.tc if a != 0 else 0.0
+            out.append((self.g[a] + float(np.linalg.norm(self.other - pt)) + turn, a))
+        return out
+
+    def expand(
+        self, ub: float, other: _Tree | None, deadline: float
+    ) -> list[tuple[float, int, int]]:
+        """One turn level; returns joins (approximate total, my node, other's node)."""
+        tc, cs, params = self.tc, self.cs, self.params
+        phase = (self.level * 0.37 % 1.0) * self.dtheta
+        self.level += 1
+        if not len(self.anchors) or time.monotonic() > deadline:
+            self.anchors = np.zeros(0, int)
+            return []
+        anchors = self.anchors
+        apts = np.array([self.pts[int(a)] for a in anchors])
+        ag = np.array([self.g[int(a)] for a in anchors])
+        dirs, free = self.obs.fans(apts, params.rays, phase=phase)
+        usable = free - 1e-5
+        if self.max_turn is not None:
+            par = np.array([self.parent[int(a)] for a in anchors])
+            has = par >= 0
+            if np.any(has):
+                inc = apts[has] - np.array([self.pts[int(x)] for x in par[has]])
+                inc = inc / np.maximum(1e-12, np.linalg.norm(inc, axis=1))[:, None]
+                allowed = inc @ dirs.T >= math.cos(math.radians(self.max_turn)) - 1e-9
+                sub = usable[has]
+                sub[~allowed] = 0.0
+                usable[has] = sub
+        n_s = np.floor(usable / cs).astype(int)
+        n_s = np.where(usable > 0.3 * cs, n_s + 1, 0).reshape(-1)
+        total_s = int(n_s.sum())
+        if total_s == 0:
+            self.anchors = np.zeros(0, int)
+            return []
+        flat = np.repeat(np.arange(len(n_s)), n_s)
+        offs = np.arange(total_s) - np.repeat(np.cumsum(n_s) - n_s, n_s)
+        last = offs == np.repeat(n_s - 1, n_s)
+        # Thin samples where neighbouring rays are much closer than a cell (same cells).
+        tj = cs * (offs + 1.0)
+        mj = np.maximum(1, 2 ** np.floor(np.log2(np.maximum(1.0, cs / (2 * tj * self.dtheta)))))
+        keep_s = last | (np.mod(flat % params.rays, mj.astype(np.int64)) == 0)
+        flat, offs, last = flat[keep_s], offs[keep_s], last[keep_s]
+        uflat = usable.reshape(-1)[flat]
+        t = np.minimum(np.where(last, uflat, (offs + 1) * cs), uflat)
+        ai, ri = np.divmod(flat, params.rays)
+        P = apts[ai] + t[:, None] * dirs[ri]
+        turn = np.where(anchors == 0, 0.0, tc)
+        G = ag[ai] + turn[ai] + t
+        PAR = anchors[ai]
+        h = np.hypot(*(self.other - P).T)
+        keep = G + h + tc < ub - 1e-9
+        P, G, PAR = P[keep], G[keep], PAR[keep]
+        if not len(P):
+            self.anchors = np.zeros(0, int)
+            return []
+        cid = self.cell_id(P)
+        order = np.argsort(cid * 1e7 + G, kind="stable")
+        cid_o = cid[order]
+        first = np.ones(len(order), bool)
+        first[1:] = cid_o[1:] != cid_o[:-1]
+        sel = order[first]
+        sel = sel[G[sel] < self.best_g[cid[sel]] - 1e-9]
+        if not len(sel):
+            self.anchors = np.zeros(0, int)
+            return []
+        P, G, PAR, cid = P[sel], G[sel], PAR[sel], cid[sel]
+        base = len(self.pts)
+        self.pts.extend(P)
+        self.parent.extend(int(x) for x in PAR)
+        self.g.extend(float(x) for x in G)
+        new_nodes = base + np.arange(len(P))
+        self.best_g[cid] = G
+        self.best_node[cid] = new_nodes
+        # Estimated cost to go: the other tree's cost in this cell when it has been there.
+        h = np.hypot(*(self.other - P).T) + tc
+        h = h + tc * ~self.sees_other_approx(P)
+        joins: list[tuple[float, int, int]] = []
+        if other is not None:
+            og = other.best_g[cid]
+            met = np.isfinite(og)
+            h = np.where(met, np.maximum(og + tc, h - tc), h)
+            for k in np.nonzero(met)[0]:
+                joins.append(
+                    (float(G[k] + og[k] + tc), int(new_nodes[k]), int(other.best_node[cid[k]]))
+                )
+        f = G + h
+        order_f = np.argsort(f, kind="stable")
+        beam = params.beam
+        pick = list(order_f[: beam // 2])
+        cells = np.stack(np.divmod(cid[order_f], self.shape[1]), axis=1)
+        coarse = (cells[:, 0] // 4) * (self.shape[1] // 4 + 1) + cells[:, 1] // 4
+        _, first_idx = np.unique(coarse, return_index=True)
+        chosen = {int(x) for x in pick}
+        for x in order_f[np.sort(first_idx)]:
+            if len(chosen) >= beam:
+                break
+            chosen.add(int(x))
+        for x in order_f:
+            if len(chosen) >= beam:
+                break
+            chosen.add(int(x))
+        chosen_l = sorted(chosen, key=lambda x: float(f[x]))
+        self.anchors = new_nodes[chosen_l]
+        return joins
+
+
+def fan_search(
+    obs: Obstacles,
+    start: Vec,
+    goal: Vec,
+    tc: float,
+    deadline: float,
+    params: SearchParams,
+    max_turn: float | None = None,
+    n_paths: int = 4,
+    hard_deadline: float | None = None,
+) -> list[list[Vec]]:
+    """Bidirectional turn-level beam search over exact ray fans; a few cheapest raw paths."""
+    hard_deadline = deadline if hard_deadline is None else max(deadline, hard_deadline)
+    lo, hi = obs.search_lo, obs.search_hi
+    ext = hi - lo
+    cs = float(max(ext) * params.cell_frac)
+    shape = np.maximum(1, np.ceil(ext / cs).astype(int))
+    grid = (lo, cs, shape)
+    fwd = _Tree(obs, start, goal, tc, params, grid, max_turn)
+    rev = _Tree(obs, goal, start, tc, params, grid, max_turn)
+    found: list[tuple[float, str, int, int]] = []
+    ub = math.inf
+    for _level in range(params.levels):
+        progressed = False
+        # The soft deadline only counts once some path is known; then the hard one.
+        limit = deadline if found else hard_deadline
+        for me, other, tag in ((fwd, rev, "f"), (rev, fwd, "r")):
+            if time.monotonic() > limit or not len(me.anchors):
+                continue
+            for total, a in me.closing():
+                found.append((total, tag, a, -1))
+                ub = min(ub, total)
+            joins = me.expand(ub, other, limit)
+            joins.sort()
+            for total, a, b in joins[:20]:
+                found.append((total, tag + "j", a, b))
+                ub = min(ub, total + 2 * cs + tc)
+            progressed = progressed or bool(len(me.anchors))
+        if not progressed or time.monotonic() > (deadline if found else hard_deadline):
+            break
+    found.sort(key=lambda x: x[0])
+    out: list[list[Vec]] = []
+    seen: set[tuple[str, int, int]] = set()
+    for _total, tag, a, b in found:
+        if (tag, a, b) in seen:
+            continue
+        seen.add((tag, a, b))
+        if tag == "f":
+            path = [*fwd.chain(a), goal]
+        elif tag == "r":
+            path = [start, *rev.chain(a)[::-1]]
+        elif tag == "fj":
+            path = fwd.chain(a) + rev.chain(b)[::-1]
+        else:
+            path = fwd.chain(b) + rev.chain(a)[::-1]
+        path = [np.asarray(q, float) for q in path]
+        if obs.path_free(path) and _turn_ok(path, max_turn):
+            out.append(path)
+        if len(out) >= n_paths:
+            break
+    return out
+
+
+# =============================================================================== refine
+
+
+def refine_path(
+    path: list[np.ndarray],
+    obs: Obstacles,
+    tc: float,
+    max_turn: float | None,
+    deadline: float,
+    rounds: int = 6,
+) -> list[np.ndarray]:
+    """Drop, merge and move vertices while every segment stays free (and turns allowed)."""
+    pts = [np.asarray(p, float).copy() for p in path]
+    dim = len(pts[0])
+    scale = float(np.max(obs.search_hi - obs.search_lo)) / 90.0
+    rng = np.random.default_rng(12345)
+    if dim == 2:
+        base_dirs = [
+            np.array([math.cos(a), math.sin(a)])
+            for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)
+        ]
+    else:
+        v = rng.normal(size=(26, 3))
+        base_dirs = list(v / np.linalg.norm(v, axis=1)[:, None])
+    for _ in range(rounds):
+        if time.monotonic() > deadline:
+            break
+        before = _cost(pts, tc)
+        pts = _drop_vertices(pts, obs, max_turn)
+        pts = _merge_vertices(pts, obs, tc, max_turn)
+        step = scale
+        dirs_arr = np.array(base_dirs)
+        while step > 3e-4 * scale and time.monotonic() <= deadline:
+            moved = False
+            for i in range(1, len(pts) - 1):
+                a, v, b = pts[i - 1], pts[i], pts[i + 1]
+                cur = float(np.linalg.norm(v - a) + np.linalg.norm(b - v))
+                grad = _unit(v - a) + _unit(v - b)
+                dirs = dirs_arr
+                if float(np.linalg.norm(grad)) > 1e-12:
+                    dirs = np.vstack([-_unit(grad)[None, :], dirs_arr])
+                w = v + step * dirs
+                new = np.linalg.norm(w - a, axis=1) + np.linalg.norm(b - w, axis=1)
+                better = np.nonzero(new < cur - 1e-12)[0]
+                if not len(better):
+                    continue
+                w = w[better]
+                m = len(w)
+                free = obs.segments_free(
+                    np.vstack([np.repeat(a[None], m, axis=0), w]),
+                    np.vstack([w, np.repeat(b[None], m, axis=0)]),
+                )
+                ok = free[:m] & free[m:]
+                for k in np.nonzero(ok)[0][np.argsort(new[better][ok])]:
+                    old = pts[i]
+                    pts[i] = w[k]
+                    if _turn_ok(pts, max_turn, range(i - 1, i + 2)):
+                        moved = True
+                        break
+                    pts[i] = old
+            if not moved:
+                step *= 0.5
+        pts = _drop_vertices(pts, obs, max_turn)
+        if _cost(pts, tc) > before - 1e-9:
+            break
+    return pts
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 0 else v * 0.0
+
+
+def _drop_vertices(
+    pts: list[np.ndarray], obs: Obstacles, max_turn: float | None
+) -> list[np.ndarray]:
+    changed = True
+    while changed and len(pts) > 2:
+        changed = False
+        best_i, best_gain = -1, 0.0
+        for i in range(1, len(pts) - 1):
+            gain = float(
+                np.linalg.norm(pts[i] - pts[i - 1])
+                + np.linalg.norm(pts[i + 1] - pts[i])
+                - np.linalg.norm(pts[i + 1] - pts[i - 1])
+            )
+            if gain < best_gain - 1e9:
+                continue
+            if obs.segment_free(pts[i - 1], pts[i + 1]):
+                trial = pts[:i] + pts[i + 1 :]
+                if _turn_ok(trial, max_turn, range(i - 1, i + 1)) and (
+                    best_i < 0 or gain > best_gain
+                ):
+                    best_i, best_gain = i, gain
+        if best_i >= 0:
+            pts = pts[:best_i] + pts[best_i + 1 :]
+            changed = True
+    return pts
+
+
+def _merge_vertices(
+    pts: list[np.ndarray], obs: Obstacles, tc: float, max_turn: float | None
+) -> list[np.ndarray]:
+    """Replace vertices i..j by the crossing of segments (i-1, i) and (j, j+1) when cheaper."""
+    if len(pts[0]) != 2:
+        return pts
+    improved = True
+    while improved:
+        improved = False
+        n = len(pts)
+        for span in (2, 3, 4):
+            for i in range(1, n - span):
+                j = i + span - 1
+                if j + 1 >= n:
+                    break
+                x = _line_intersection(pts[i - 1], pts[i], pts[j + 1], pts[j])
+                if x is None:
+                    continue
+                old = (
+                    sum(float(np.linalg.norm(pts[k + 1] - pts[k])) for k in range(i - 1, j + 1))
+                    + tc * span
+                )
+                new = float(np.linalg.norm(x - pts[i - 1]) + np.linalg.norm(pts[j + 1] - x)) + tc
+                if new >= old - 1e-9:
+                    continue
+                if obs.segment_free(pts[i - 1], x) and obs.segment_free(x, pts[j + 1]):
+                    trial = [*pts[:i], x, *pts[j + 1 :]]
+                    if _turn_ok(trial, max_turn):
+                        pts = trial
+                        improved = True
+                        break
+            if improved:
+                break
+    return pts
+
+
+def _line_intersection(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
+) -> np.ndarray | None:
+    """Point where ray a->b (beyond a) meets ray c->d (beyond c), both forward; else None."""
+    r = b - a
+    s = d - c
+    den = r[0] * s[1] - r[1] * s[0]
+    if abs(den) < 1e-12:
+        return None
+    qp = c - a
+    t = (qp[0] * s[1] - qp[1] * s[0]) / den
+    u = (qp[0] * r[1] - qp[1] * r[0]) / den
+    if t <= 0 or u <= 0:
+        return None
+    return np.asarray(a + t * r)
+
+
+# =============================================================================== 3D
+
+
+def _plan_3d(
+    problem: Problem,
+    obs: Obstacles,
+    start: Vec,
+    goal: Vec,
+    deadline: float,
+    params: SearchParams | None,
+    done: Done,
+) -> PlanResult:
+    tc = float(problem.turn_cost)
+    enc = enclosure_3d(problem)
+    if enc is not None:
+        return done(
+            PlanStatus.NO_PATH, None, math.inf, enc.reason(problem), certificate="voxel shell"
+        )
+    lower = length_bound_3d(problem) + tc
+    u = _unit(goal - start)
+    e1 = _unit(np.cross(u, np.array([0.0, 0.0, 1.0])))
+    if float(np.linalg.norm(e1)) < 0.5:
+        e1 = _unit(np.cross(u, np.array([1.0, 0.0, 0.0])))
+    e2 = np.cross(u, e1)
+    n_planes = 12
+    c3 = obs.c
+    r3 = obs.r - obs.margin
+    ids = obs.ids
+    candidates: list[list[np.ndarray]] = []
+    t_start = time.monotonic()
+    search_end = t_start + 0.7 * max(0.0, deadline - t_start)
+    p2 = params or SearchParams(rays=360, beam=30, levels=10)
+    for k in range(n_planes):
+        now = time.monotonic()
+        if now > search_end:
+            break
+        psi = math.pi * k / n_planes
+        w = math.cos(psi) * e1 + math.sin(psi) * e2
+        normal = np.cross(u, w)
+        dist = (c3 - start) @ normal
+        hit = np.abs(dist) < r3
+        cc = np.stack([(c3[hit] - start) @ u, (c3[hit] - start) @ w], axis=1)
+        rr = np.sqrt(np.maximum(0.0, r3[hit] ** 2 - dist[hit] ** 2))
+        basis = np.stack([u, w], axis=1)  # 3x2
+        half = None
+        if obs.A is not None and obs.b is not None:
+            a2 = obs.A @ basis
+            b2 = obs.b + obs.margin - obs.A @ start
+            keep = np.linalg.norm(a2, axis=1) > 1e-12
+            half = (a2[keep], b2[keep])
+        corners = _box_corners(obs.search_lo, obs.search_hi) - start
+        proj = corners @ basis
+        slo, shi = proj.min(axis=0), proj.max(axis=0)
+        obs2 = Obstacles(cc, rr, halfplanes=half, search_box=(slo, shi), margin=obs.margin)
+        _ = ids
+        s2 = np.zeros(2)
+        g2 = np.array([float(np.linalg.norm(goal - start)), 0.0])
+        budget_end = min(search_end, now + (search_end - now) / max(1, n_planes - k))
+        paths2 = fan_search(obs2, s2, g2, tc, budget_end, p2, problem.max_turn_deg, n_paths=2)
+        for path2 in paths2:
+            path3 = [start + basis @ q for q in path2]
+            path3[0], path3[-1] = start.copy(), goal.copy()
+            if obs.path_free(path3):
+                candidates.append(path3)
+    candidates.sort(key=lambda pth: _cost(pth, tc))
+    best, best_cost = _polish(candidates[:4], obs, tc, problem.max_turn_deg, deadline, deadline)
+    stats = {"length_bound": lower - tc, "min_turns": 1, "planes": n_planes}
+    if best is None:
+        why = "no path found in the search planes within the time limit"
+        if problem.max_turn_deg is not None:
+            why = f"no path with heading changes <= {problem.max_turn_deg:g} deg was found"
+        status = PlanStatus.TIMEOUT if time.monotonic() >= deadline else PlanStatus.EXHAUSTED
+        return done(status, None, lower, why, **stats)
+    status = PlanStatus.SOLVED if time.monotonic() < deadline else PlanStatus.TIMEOUT
+    return done(status, best, lower, f"certified gap {best_cost / lower:.3f}", **stats)
+
+
+def _box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    return np.array([[(hi if (k >> j) & 1 else lo)[j] for j in range(3)] for k in range(8)])
