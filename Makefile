@@ -14,7 +14,7 @@ install: $(PY)
 	$(PY) -m pip install --quiet -e '.[dev]'
 
 demo:
-	$(BIN)/mavmission validate missions/*.yaml
+	$(BIN)/mavmission demo
 
 test:
 	$(PY) -m pytest -n auto -q

@@ -90,70 +90,6 @@ def _pos_float(text: str) -> float:
     return value
 
 
-def _add_plan(sub: argparse._SubParsersAction[_Parser]) -> None:
-    p = sub.add_parser(
-        "plan",
-        help="plan a collision-free path through an obstacle map",
-        description=(
-            "Plan a path minimising length + turn_cost x turns. Exit 0 with a path, 3 when no "
-            "path exists or none was found (the reason says which), 2 on bad input."
-        ),
-    )
-    p.add_argument("map", metavar="MAP.yaml", help="obstacle map")
-    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
-    p.add_argument(
-        "--algorithm", choices=("optimal", "seed"), default=None, help="override the map's"
-    )
-    p.add_argument(
-        "--turn-cost", type=_nonneg_float, default=None, metavar="X", help="cost of one turn"
-    )
-    p.add_argument(
-        "--time-limit", type=_pos_float, default=None, metavar="S", help="budget in seconds"
-    )
-    p.add_argument("--plot", metavar="FILE", default=None, help="draw the plan (.png or .svg)")
-    p.set_defaults(handler=_cmd_plan)
-
-
-def _cmd_plan(args: argparse.Namespace) -> int:
-    import json
-
-    from mavmission.errors import InputError, NoPathError
-    from mavmission.mapfile import load_map
-    from mavmission.planner import plan
-    from mavmission.problem import Problem
-
-    if args.plot is not None and not str(args.plot).lower().endswith((".png", ".svg")):
-        raise InputError(f"--plot {args.plot}: expected a file name ending in .png or .svg")
-    spec = load_map(args.map)
-    problem = Problem.from_map(spec, turn_cost=args.turn_cost, time_limit=args.time_limit)
-    algorithm = args.algorithm or spec.planner.algorithm
-    result = plan(problem, algorithm)
-    if args.plot is not None and result.found:
-        try:
-            from mavmission.plot import plot_plan  # type: ignore[import-not-found,unused-ignore]
-        except ImportError:
-            raise InputError(
-                "--plot: plotting is not available (mavmission.plot missing)"
-            ) from None
-        plot_plan(problem, result, args.plot, title=spec.name)
-    if args.json:
-        print(json.dumps(result.to_json(), allow_nan=False))
-        return EXIT_OK if result.found else EXIT_NO_PATH
-    if not result.found:
-        raise NoPathError(result.reason or result.status.value)
-    gap = f"{result.gap:.3f}" if result.lower_bound > 0 else "unknown"
-    print(
-        f"{args.map}: {result.algorithm}: {len(result.waypoints)} waypoints, "
-        f"{result.turns} turns, length {result.length:.2f} m, "
-        f"cost {result.cost:.2f} = {result.length:.2f} + {result.turns} x {problem.turn_cost:g}"
-    )
-    print(
-        f"  lower bound {result.lower_bound:.2f} (gap {gap}), {result.status.value} "
-        f"in {result.time_s:.2f} s" + (f", plot: {args.plot}" if args.plot else "")
-    )
-    return EXIT_OK
-
-
 # --------------------------------------------------------------------------- mission files
 
 
@@ -310,12 +246,12 @@ class _ProgressView:
         self._bar: Any = None
         self._task: Any = None
         self._phase = ""
-        self._last_tenth = -1
+        self._last_mark = -1
 
     def __call__(self, phase: str, done: int, total: int) -> None:
         if phase != self._phase:
             self.close()
-            self._phase, self._last_tenth = phase, -1
+            self._phase, self._last_mark = phase, -1
             if self.tty:
                 from rich.progress import Progress
 
@@ -325,9 +261,10 @@ class _ProgressView:
         if self._bar is not None:
             self._bar.update(self._task, completed=done, total=max(total, 1))
             return
-        tenth = 10 if total == 0 else (10 * done) // total
-        if tenth != self._last_tenth:
-            self._last_tenth = tenth
+        # Plain lines for logs: quarters of long transfers, and every finished phase.
+        quarter = 4 if total == 0 else (4 * done) // total
+        if quarter != self._last_mark and (quarter == 4 or total >= 100):
+            self._last_mark = quarter
             sys.stderr.write(f"mavmission: {phase}: {done}/{total}\n")
 
     def close(self) -> None:
@@ -563,6 +500,233 @@ def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- pipeline
 
 
+def _add_plan(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "plan",
+        help="plan a path, build the mission, write files and optionally upload it",
+        description=(
+            "The main job: validate MAP, plan a path minimising length + turn_cost x turns, "
+            "build the mission for the map's firmware, write the requested files atomically, "
+            "and with --upload push mission and fence to the vehicle and verify by read-back. "
+            "Exit 0 on success, 2 on bad input, 3 when there is no path, 4 on link failure."
+        ),
+    )
+    p.add_argument("map", metavar="MAP.yaml", help="obstacle map")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument(
+        "--algorithm", choices=("optimal", "seed"), default=None, help="override the map's"
+    )
+    p.add_argument(
+        "--turn-cost", type=_nonneg_float, default=None, metavar="X", help="cost of one turn"
+    )
+    p.add_argument(
+        "--time-limit", type=_pos_float, default=None, metavar="S", help="budget in seconds"
+    )
+    p.add_argument("--plot", metavar="FILE", default=None, help="draw the plan (.png or .svg)")
+    p.add_argument("-o", "--output", metavar="FILE.plan", help="write a QGroundControl .plan")
+    p.add_argument("--wpl", metavar="FILE", help="write a QGC WPL 110 file (.waypoints)")
+    p.add_argument("--geojson", metavar="FILE", help="write path, waypoints and obstacles")
+    p.add_argument(
+        "--fence",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="geofence from the obstacles and bounds (default: on)",
+    )
+    p.add_argument(
+        "--altitude-frame",
+        choices=("relative", "amsl"),
+        default=None,
+        help="altitude reference of the items (default: the map's, relative to home)",
+    )
+    p.add_argument("--upload", metavar="URL", help="upload to the vehicle at URL and verify")
+    p.add_argument(
+        "--dry-run", action="store_true", help="do everything except talking to the vehicle"
+    )
+    p.add_argument("--no-verify", action="store_true", help="skip the read-back check")
+    _add_link_options(p)
+    p.set_defaults(handler=_cmd_plan)
+
+
+def _job_options(args: argparse.Namespace) -> Any:
+    from mavmission.errors import InputError
+    from mavmission.pipeline import JobOptions
+
+    if args.plot is not None and not str(args.plot).lower().endswith((".png", ".svg")):
+        raise InputError(f"--plot {args.plot}: expected a file name ending in .png or .svg")
+    key = None
+    if args.upload is not None:
+        key, _ = _link_setup(argparse.Namespace(**{**vars(args), "url": args.upload}))
+    return JobOptions(
+        algorithm=args.algorithm,
+        turn_cost=args.turn_cost,
+        time_limit=args.time_limit,
+        fence=args.fence,
+        altitude_frame=args.altitude_frame,
+        plan_file=args.output,
+        wpl_file=args.wpl,
+        geojson_file=args.geojson,
+        plot_file=args.plot,
+        upload_url=args.upload,
+        dry_run=args.dry_run,
+        verify=not args.no_verify,
+        signing_key=key,
+        timeout_s=args.timeout,
+        target_system=args.target_system,
+        target_component=args.target_component,
+    )
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    import json
+
+    from mavmission.errors import NoPathError
+    from mavmission.mapfile import load_map
+    from mavmission.pipeline import run_job
+
+    options = _job_options(args)
+    spec = load_map(args.map)
+    view = _ProgressView()
+    try:
+        report = run_job(spec, options, progress=view)
+    except NoPathError as exc:
+        if args.json:
+            print(json.dumps(exc.details or {"error": "no_path", "reason": exc.reason}))
+            return EXIT_NO_PATH
+        raise
+    finally:
+        view.close()
+    if args.json:
+        print(json.dumps(report.to_json(), allow_nan=False))
+    else:
+        _print_job(args.map, report, dry_run=args.dry_run and args.upload is not None)
+    for note in (*report.mission.warnings, *report.warnings):
+        sys.stderr.write(f"mavmission: warning: {note}\n")
+    return EXIT_OK
+
+
+def _print_job(source: str, report: Any, *, dry_run: bool) -> None:
+    from mavmission.protocol import type_name
+
+    r = report.result
+    gap = f"gap {r.gap:.3f}" if r.lower_bound > 0 else "no bound"
+    turns = "turn" if r.turns == 1 else "turns"
+    print(f"{source}: planned with {r.algorithm} in {r.time_s:.2f} s ({r.status.value})")
+    print(
+        f"  path: {len(r.waypoints)} waypoints, cost {r.cost:.2f} = length {r.length:.2f} + "
+        f"{r.turns} {turns} x {report.problem.turn_cost:g}; lower bound {r.lower_bound:.2f} "
+        f"({gap})"
+    )
+    m = report.mission
+    frame = "relative to home" if m.altitude_frame == "relative" else "AMSL"
+    print(
+        f"  mission: {len(m.items)} items for {m.firmware} (altitudes {frame}), "
+        f"fence {len(m.fence)} items, rally {len(m.rally)}"
+    )
+    written = [*report.files, *([report.plot] if report.plot else [])]
+    if written:
+        print(f"  wrote: {', '.join(written)}")
+    if report.upload is not None:
+        u = report.upload
+        lists = ", ".join(f"{x.count} {type_name(x.mission_type)}" for x in u.lists)
+        check = "verified by read-back" if all(x.verified for x in u.lists) else "NOT verified"
+        print(
+            f"  uploaded: {lists} items to system {u.target_system} ({u.firmware}) on {u.url}, "
+            f"{check}, {u.seconds:.2f} s"
+        )
+        for x in u.lists:
+            if x.ack_lost:
+                print(
+                    f"  note: the final MISSION_ACK for the {type_name(x.mission_type)} list "
+                    "was lost; the read-back matched, so the upload is complete"
+                )
+        for text in u.statustext:
+            print(f"  vehicle: {text}")
+    elif dry_run:
+        print("  upload: skipped (--dry-run)")
+
+
+def _add_demo(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="plan the demo map, upload it to the bundled fake autopilot and read it back",
+        description=(
+            "The embedded default: start the bundled fake autopilot on a free loopback port, "
+            "run the main job on missions/demo.yaml (plan, write .plan, .waypoints, .geojson "
+            "and a plot, upload and verify), download the mission back, print it, stop the fake."
+        ),
+    )
+    p.add_argument("--map", metavar="MAP.yaml", help="map to use (default: missions/demo.yaml)")
+    p.add_argument(
+        "--out-dir", default="out/demo", metavar="DIR", help="where to write (default out/demo)"
+    )
+    p.add_argument(
+        "--loss", type=float, default=0.0, metavar="P", help="packet loss on the fake's link"
+    )
+    p.set_defaults(handler=_cmd_demo)
+
+
+def _demo_map(explicit: str | None) -> str:
+    from pathlib import Path
+
+    from mavmission.errors import InputError
+
+    if explicit is not None:
+        return explicit
+    here = Path(__file__).resolve().parent.parent / "missions" / "demo.yaml"
+    for candidate in (Path("missions") / "demo.yaml", here):
+        if candidate.is_file():
+            return str(candidate)
+    raise InputError("demo: missions/demo.yaml not found; run from the project or pass --map")
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from mavmission.errors import InputError
+    from mavmission.fakeautopilot import spawn_fake_autopilot
+    from mavmission.link import connect, download_mission
+    from mavmission.mapfile import load_map
+    from mavmission.pipeline import JobOptions, run_job
+    from mavmission.showtable import print_mission
+
+    if not 0.0 <= args.loss < 1.0:
+        raise InputError(f"--loss must be in [0, 1) (got {args.loss})")
+    source = _demo_map(args.map)
+    spec = load_map(source)
+    out = Path(args.out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out-dir {out}: cannot create: {exc.strerror}") from None
+    fake_args = ["--flavour", spec.vehicle.firmware, "--seed", "1"]
+    if args.loss:
+        fake_args += ["--loss", str(args.loss)]
+    print(f"starting the bundled fake autopilot ({spec.vehicle.firmware}) on loopback ...")
+    with spawn_fake_autopilot("udpin:127.0.0.1:0", *fake_args, timeout_s=120.0) as fake:
+        url = fake.url_for_client
+        print(f"fake autopilot listening on {fake.url}; ground station uses {url}")
+        options = JobOptions(
+            plan_file=str(out / "mission.plan"),
+            wpl_file=str(out / "mission.waypoints"),
+            geojson_file=str(out / "mission.geojson"),
+            plot_file=str(out / "plan.png"),
+            upload_url=url,
+        )
+        view = _ProgressView()
+        try:
+            report = run_job(spec, options, progress=view)
+        finally:
+            view.close()
+        _print_job(source, report, dry_run=False)
+        print(f"plot of the path: {report.plot}")
+        with connect(url) as conn:
+            back = download_mission(conn)
+        print(f"read back from the fake autopilot on {url}:")
+        print_mission(back, title=f"vehicle on {url}")
+    print("fake autopilot stopped; demo complete")
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- main
 
 _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
@@ -574,6 +738,7 @@ _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_download,
     _add_clear,
     _add_fake_autopilot,
+    _add_demo,
 ]
 
 

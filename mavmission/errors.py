@@ -81,8 +81,10 @@ class NoPathError(MavmissionError):
 
     exit_code = 3
 
-    def __init__(self, reason: str) -> None:
+    def __init__(self, reason: str, details: dict[str, Any] | None = None) -> None:
         self.reason = reason
+        #: The planner's full answer (``PlanResult.to_json()``) for ``--json`` output.
+        self.details = details or {}
         super().__init__(f"no path: {reason}")
 
 

@@ -1,0 +1,200 @@
+"""The main job: map -> path -> mission items -> files -> vehicle, each stage once, in order.
+
+Each stage only sees its neighbour's data: the planner gets a :class:`Problem`, the mission
+builder a path, the exporters and the link a :class:`Mission`. Nothing is written before the
+map has validated and a path exists; every file is written atomically; the upload comes last
+so a link failure never costs the files.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from mavmission.errors import NoPathError
+from mavmission.items import Mission, MissionType
+from mavmission.mapfile import MapSpec
+from mavmission.problem import PlanResult, Problem
+
+__all__ = ["JobOptions", "JobReport", "run_job"]
+
+ProgressCallback = Callable[[str, int, int], None]
+
+
+@dataclass(frozen=True)
+class JobOptions:
+    """What to do with a map beyond planning; ``None`` means "the map's setting"."""
+
+    algorithm: str | None = None
+    turn_cost: float | None = None
+    time_limit: float | None = None
+    fence: bool = True
+    altitude_frame: str | None = None
+    plan_file: str | None = None
+    wpl_file: str | None = None
+    geojson_file: str | None = None
+    plot_file: str | None = None
+    upload_url: str | None = None
+    #: Do everything except talking to the vehicle.
+    dry_run: bool = False
+    verify: bool = True
+    signing_key: bytes | None = None
+    timeout_s: float = 10.0
+    target_system: int | None = None
+    target_component: int | None = None
+
+
+@dataclass
+class JobReport:
+    """What the job did, for the human summary and ``--json``."""
+
+    spec: MapSpec
+    problem: Problem
+    result: PlanResult
+    mission: Mission
+    files: list[str] = field(default_factory=list)
+    plot: str | None = None
+    upload: Any = None  # link.UploadReport when an upload happened
+    timings: dict[str, float] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        out = self.result.to_json()
+        out["map"] = self.spec.source
+        out["turn_cost"] = self.problem.turn_cost
+        out["mission"] = {
+            "firmware": self.mission.firmware,
+            "altitude_frame": self.mission.altitude_frame,
+            "items": len(self.mission.items),
+            "fence_items": len(self.mission.fence),
+            "rally_items": len(self.mission.rally),
+            "warnings": list(self.mission.warnings),
+        }
+        out["warnings"] = list(self.warnings)
+        out["files"] = list(self.files)
+        out["plot"] = self.plot
+        if self.upload is not None:
+            out["upload"] = {
+                "url": self.upload.url,
+                "target_system": self.upload.target_system,
+                "firmware": self.upload.firmware,
+                "items": self.upload.items,
+                "verified": all(r.verified for r in self.upload.lists),
+                "seconds": round(self.upload.seconds, 3),
+                "statustext": list(self.upload.statustext),
+            }
+        else:
+            out["upload"] = None
+        out["timings_s"] = {k: round(v, 4) for k, v in self.timings.items()}
+        return out
+
+
+def run_job(
+    spec: MapSpec, options: JobOptions, *, progress: ProgressCallback | None = None
+) -> JobReport:
+    """Plan, build, export and (unless ``dry_run``) upload. Raises on the first failure.
+
+    Raises :class:`NoPathError` (exit 3) when the planner finds no path, input errors (exit 2)
+    for bad options, and :class:`~mavmission.errors.LinkError` (exit 4) from the upload.
+    """
+    from mavmission.mission import build_mission
+    from mavmission.missionfile import export_files, file_kind
+    from mavmission.planner import plan
+
+    if options.upload_url is not None:
+        from mavmission.link import parse_url
+
+        parse_url(options.upload_url)  # a bad URL is bad input: fail before planning
+    for target in (options.plan_file, options.wpl_file):
+        if target is not None:
+            file_kind(target)
+    timings: dict[str, float] = {}
+
+    t0 = time.perf_counter()
+    problem = Problem.from_map(spec, turn_cost=options.turn_cost, time_limit=options.time_limit)
+    result = plan(problem, options.algorithm or spec.planner.algorithm)
+    timings["plan"] = time.perf_counter() - t0
+    if not result.found:
+        raise NoPathError(result.reason or result.status.value, result.to_json())
+
+    t0 = time.perf_counter()
+    mission = build_mission(
+        spec, result.waypoints, fence=options.fence, altitude_frame=options.altitude_frame
+    )
+    timings["build"] = time.perf_counter() - t0
+
+    report = JobReport(spec, problem, result, mission, timings=timings)
+    t0 = time.perf_counter()
+    if options.plot_file is not None:
+        from mavmission.plot import plot_plan
+
+        plot_plan(
+            problem,
+            result,
+            options.plot_file,
+            title=spec.name,
+            raw_radii=_raw_radii(spec),
+        )
+        report.plot = os.fspath(options.plot_file)
+    report.files = export_files(
+        spec,
+        result.waypoints,
+        mission,
+        plan=options.plan_file,
+        wpl=options.wpl_file,
+        geojson=options.geojson_file,
+    )
+    timings["files"] = time.perf_counter() - t0
+
+    if options.upload_url is not None and not options.dry_run:
+        from mavmission.link import connect, upload_mission
+        from mavmission.protocol import Timing
+
+        t0 = time.perf_counter()
+        with connect(
+            options.upload_url,
+            signing_key=options.signing_key,
+            heartbeat_timeout_s=options.timeout_s,
+            target_system=options.target_system,
+            target_component=options.target_component,
+        ) as conn:
+            to_send = mission
+            if conn.firmware != mission.firmware:
+                # Never send one flavour's encoding to the other: on ArduPilot a PX4 list
+                # would lose its takeoff as "home". Rebuild for the vehicle and say so.
+                vehicle = replace(spec.vehicle, firmware=conn.firmware)
+                to_send = build_mission(
+                    replace(spec, vehicle=vehicle),
+                    result.waypoints,
+                    fence=options.fence,
+                    altitude_frame=options.altitude_frame,
+                )
+                report.warnings.append(
+                    f"the map says firmware {mission.firmware} but the vehicle on "
+                    f"{options.upload_url} runs {conn.firmware}: uploaded the {conn.firmware} "
+                    f"encoding (files were written for {mission.firmware})"
+                )
+                report.mission = to_send
+            report.upload = upload_mission(
+                conn,
+                to_send,
+                verify=options.verify,
+                timing=Timing(silence_s=options.timeout_s),
+                progress=progress,
+            )
+        timings["upload"] = time.perf_counter() - t0
+    return report
+
+
+def _raw_radii(spec: MapSpec) -> Any:
+    import numpy as np
+
+    return np.array([o.radius for o in spec.obstacles], dtype=float)
+
+
+def list_counts(mission: Mission) -> str:
+    """``"7 mission, 6 fence, 0 rally"`` for summaries."""
+    return ", ".join(f"{len(mission.items_of(t))} {t.name.lower()}" for t in MissionType)
