@@ -228,13 +228,24 @@ class Vehicle:
         The mission's ``current`` flag marks the current item (SET_CURRENT), as on both
         autopilots; fence and rally items keep the flag they were sent with.
         """
-        items = list(self._lists[MissionType(mission_type)])
+        mission_type = MissionType(mission_type)
+        return [self._download_item(mission_type, s) for s in range(self._count(mission_type))]
+
+    def _count(self, mission_type: int) -> int:
+        n = len(self._lists[mission_type])
+        if self.is_ardupilot and mission_type == MissionType.MISSION:
+            return max(n, 1)  # home is always there
+        return n
+
+    def _download_item(self, mission_type: int, seq: int) -> MissionItem:
+        """One item as a download sends it (O(1): large lists are downloaded item by item)."""
         if mission_type != MissionType.MISSION:
-            return items
-        if self.is_ardupilot:
-            home = self.home_item()
-            items = [home, *items[1:]] if items else [home]
-        return [replace(i, current=1 if i.seq == self.current_seq else 0) for i in items]
+            return self._lists[mission_type][seq]
+        if self.is_ardupilot and seq == 0:
+            item = self.home_item()
+        else:
+            item = self._lists[mission_type][seq]
+        return replace(item, current=1 if seq == self.current_seq else 0)
 
     def home_item(self) -> MissionItem:
         lat, lon, alt = self.config.home
@@ -375,7 +386,7 @@ class Vehicle:
                 out.append(
                     self._ack(partner, mavlink2.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
                 )
-            gap = max(self.config.rerequest_gap_s, 1.5 * up.srtt)
+            gap = max(self.config.rerequest_gap_s, 1.25 * up.srtt)
             if not self.is_ardupilot and now - up.last_request_at >= gap:
                 self.stats["rerequests"] += 1
                 out.append(self._request(up, now))
@@ -450,7 +461,7 @@ class Vehicle:
             return [self._ack(partner, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)]
         if self._upload is not None:
             return [self._ack(partner, mavlink2.MAV_MISSION_DENIED, mtype)]
-        count = len(self.downloadable(mtype))
+        count = self._count(mtype)
         return [mavlink2.MAVLink_mission_count_message(partner[0], partner[1], count, mtype)]
 
     def _on_request(self, msg: Message, partner: Partner, now: float) -> list[Message]:
@@ -459,13 +470,13 @@ class Vehicle:
             return [self._ack(partner, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)]
         if self._upload is not None:
             return [self._ack(partner, mavlink2.MAV_MISSION_DENIED, mtype)]
-        items = self.downloadable(mtype)
-        if not 0 <= seq < len(items):
+        count = self._count(mtype)
+        if not 0 <= seq < count:
             return [
                 self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
-                self._text(f"Requested item {seq} of {len(items)}"),
+                self._text(f"Requested item {seq} of {count}"),
             ]
-        item = items[seq]
+        item = self._download_item(mtype, seq)
         self.stats["items_sent"] += 1
         if msg.get_type() == "MISSION_REQUEST":
             return self._legacy_item(partner, item)
@@ -541,7 +552,7 @@ class Vehicle:
         return [self._ack(partner, mavlink2.MAV_MISSION_ACCEPTED, mtype)]
 
     def _set_current(self, seq: int) -> tuple[bool, list[Message]]:
-        total = len(self.downloadable(MissionType.MISSION))
+        total = self._count(MissionType.MISSION)
         if not 0 <= seq < total:
             return False, [self._text(f"Set current: item {seq} out of range (have {total})")]
         self.current_seq = seq
