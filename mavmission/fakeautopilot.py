@@ -446,8 +446,8 @@ class FakeAutopilot:
         """Feed due inbound packets to the vehicle, fire its timers, send due outbound ones."""
         if now >= self._next_heartbeat:
             with self._cond:
-                heartbeat = self._vehicle.heartbeat()
-            self._emit([heartbeat], now)
+                periodic = self._vehicle.periodic()
+            self._emit(periodic, now)
             self._next_heartbeat = now + self.heartbeat_interval_s
         for msg in self._inbound.due(now):
             with self._cond:

@@ -284,6 +284,15 @@ class Vehicle:
             3,
         )
 
+    def periodic(self) -> list[Message]:
+        """What the vehicle streams about once a second: HEARTBEAT, and MISSION_CURRENT
+        while it holds a mission (PX4 streams it; clients learn the current item from it)."""
+        out = [self.heartbeat()]
+        total = self._count(MissionType.MISSION)
+        if total:
+            out.append(mavlink2.MAVLink_mission_current_message(self.current_seq, total))
+        return out
+
     def _ack(self, to: Partner, result: int, mission_type: int) -> Message:
         return mavlink2.MAVLink_mission_ack_message(to[0], to[1], result, mission_type)
 

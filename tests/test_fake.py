@@ -261,3 +261,66 @@ def test_store_json_is_written_and_reloaded(tmp_path: Path) -> None:
     store.write_text('{"format": "mavmission-fake-store", "mission": [{"seq": "x"}]}')
     with pytest.raises(MissionFileError, match=r"mission\[0\]"):
         read_store(store)
+
+
+def test_clear_and_set_current_over_the_wire() -> None:
+    with FakeAutopilot(heartbeat_interval_s=0.2, timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        with Gcs(fake.url_for_client) as gcs:
+            assert gcs.hello() is not None
+            gcs.upload([waypoint(i) for i in range(5)])
+            gcs.mav.mission_set_current_send(1, 1, 3)
+            cur = gcs.recv(["MISSION_CURRENT"], 2.0)
+            while cur is not None and cur.seq != 3:  # a periodic one may come first
+                cur = gcs.recv(["MISSION_CURRENT"], 2.0)
+            assert cur is not None and cur.total == 5 and fake.current_seq == 3
+            gcs.mav.mission_clear_all_send(1, 1, 255)
+            ack = gcs.recv(["MISSION_ACK"], 2.0)
+            assert ack is not None and ack.type == 0 and ack.mission_type == 255
+            assert fake.stored() == []
+
+
+def test_mavlink1_mission_upload_is_understood() -> None:
+    """A MAVLink 1 ground station (no mission_type field) can still upload a mission."""
+    with FakeAutopilot(timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.settimeout(2.0)
+        try:
+            mav = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+            parser = mavlink2.MAVLink(None)
+            item = waypoint(0)
+
+            def send(msg: object) -> None:
+                sock.sendto(msg.pack(mav, force_mavlink1=True), ("127.0.0.1", fake.port))  # type: ignore[attr-defined]
+
+            send(mavlink2.MAVLink_mission_count_message(1, 1, 1, 0))
+            got: list[str] = []
+            deadline = time.monotonic() + 5
+            while "MISSION_ACK" not in got and time.monotonic() < deadline:
+                for msg in parser.parse_buffer(sock.recv(1024)) or []:
+                    got.append(msg.get_type())
+                    if msg.get_type() == "MISSION_REQUEST_INT":
+                        send(
+                            mavlink2.MAVLink_mission_item_int_message(
+                                1,
+                                1,
+                                0,
+                                item.frame,
+                                item.command,
+                                0,
+                                1,
+                                0,
+                                0,
+                                0,
+                                0,
+                                item.x,
+                                item.y,
+                                item.z,
+                                0,
+                            )
+                        )
+            assert "MISSION_ACK" in got
+            assert fake.stored()[0].x == item.x
+        finally:
+            sock.close()

@@ -404,3 +404,13 @@ def test_upload_through_any_loss_pattern_stores_exactly_what_was_sent(
     else:
         pytest.fail("upload did not finish")
     assert same(v.stored(), items)
+
+
+def test_periodic_streams_mission_current_once_there_is_a_mission() -> None:
+    v = Vehicle()
+    assert kinds(v.periodic()) == ["HEARTBEAT"]
+    upload(v, [waypoint(i) for i in range(3)])
+    out = v.periodic()
+    assert kinds(out) == ["HEARTBEAT", "MISSION_CURRENT"] and out[1].total == 3
+    ap = Vehicle(VehicleConfig(flavour="ardupilot"))
+    assert kinds(ap.periodic()) == ["HEARTBEAT", "MISSION_CURRENT"]  # home is always there
