@@ -438,7 +438,7 @@ class FakeAutopilot:
                     peer.sock.close()
             sock.close()
             self._wake_r.close()
-            self._save()
+            self._save(force=True)
             with self._cond:
                 self._cond.notify_all()
 
@@ -563,11 +563,15 @@ class FakeAutopilot:
             self._inbound.submit(msg, now)
         self._pump(now)
 
-    def _save(self) -> None:
+    def _save(self, *, force: bool = False) -> None:
+        """Write the store when the lists changed; mid-upload only when ``force`` (at stop),
+        since the ArduPilot flavour changes its list with every item."""
         if self.store_path is None:
             return
         with self._cond:
             if self._vehicle.generation == self._saved_generation:
+                return
+            if self._vehicle.busy and not force:
                 return
             text = _store_text(self._vehicle)
             generation = self._vehicle.generation
