@@ -523,9 +523,9 @@ class FakeAutopilot:
                 continue
             peer = self._peers.get(addr)
             if peer is None:
-                if len(self._peers) >= _MAX_PEERS:
-                    oldest = next(iter(self._peers))
-                    del self._peers[oldest]
+                if len(self._peers) >= _MAX_PEERS:  # forget senders of garbage first
+                    silent = [a for a, p in self._peers.items() if not p.valid]
+                    del self._peers[silent[0] if silent else next(iter(self._peers))]
                 peer = self._peers[addr] = _Peer(self._new_parser())
             self._receive(peer, data, stream=False)
 

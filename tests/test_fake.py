@@ -324,3 +324,19 @@ def test_mavlink1_mission_upload_is_understood() -> None:
             assert fake.stored()[0].x == item.x
         finally:
             sock.close()
+
+
+def test_many_garbage_senders_do_not_push_out_the_ground_station() -> None:
+    with FakeAutopilot(timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        with Gcs(fake.url_for_client) as gcs:
+            assert gcs.hello() is not None
+            for _ in range(3):  # 3 x 20 throwaway sockets sending junk, more than the peer cap
+                socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(20)]
+                for s in socks:
+                    s.sendto(b"\x00junk", ("127.0.0.1", fake.port))
+                    s.close()
+            items = [waypoint(i) for i in range(3)]
+            ack, _ = gcs.upload(items)
+            assert ack is not None and ack.type == 0
+            assert same(fake.stored(), items)
