@@ -438,7 +438,7 @@ class FakeAutopilot:
                     peer.sock.close()
             sock.close()
             self._wake_r.close()
-            self._save()
+            self._save(force=True)
             with self._cond:
                 self._cond.notify_all()
 
@@ -446,8 +446,8 @@ class FakeAutopilot:
         """Feed due inbound packets to the vehicle, fire its timers, send due outbound ones."""
         if now >= self._next_heartbeat:
             with self._cond:
-                heartbeat = self._vehicle.heartbeat()
-            self._emit([heartbeat], now)
+                periodic = self._vehicle.periodic()
+            self._emit(periodic, now)
             self._next_heartbeat = now + self.heartbeat_interval_s
         for msg in self._inbound.due(now):
             with self._cond:
@@ -523,9 +523,9 @@ class FakeAutopilot:
                 continue
             peer = self._peers.get(addr)
             if peer is None:
-                if len(self._peers) >= _MAX_PEERS:
-                    oldest = next(iter(self._peers))
-                    del self._peers[oldest]
+                if len(self._peers) >= _MAX_PEERS:  # forget senders of garbage first
+                    silent = [a for a, p in self._peers.items() if not p.valid]
+                    del self._peers[silent[0] if silent else next(iter(self._peers))]
                 peer = self._peers[addr] = _Peer(self._new_parser())
             self._receive(peer, data, stream=False)
 
@@ -563,11 +563,15 @@ class FakeAutopilot:
             self._inbound.submit(msg, now)
         self._pump(now)
 
-    def _save(self) -> None:
+    def _save(self, *, force: bool = False) -> None:
+        """Write the store when the lists changed; mid-upload only when ``force`` (at stop),
+        since the ArduPilot flavour changes its list with every item."""
         if self.store_path is None:
             return
         with self._cond:
             if self._vehicle.generation == self._saved_generation:
+                return
+            if self._vehicle.busy and not force:
                 return
             text = _store_text(self._vehicle)
             generation = self._vehicle.generation
