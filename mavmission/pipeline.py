@@ -12,9 +12,10 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
-from mavmission.errors import NoPathError
+from mavmission.errors import MissionFileError, NoPathError
 from mavmission.items import Mission, MissionType
 from mavmission.mapfile import MapSpec
 from mavmission.problem import PlanResult, Problem
@@ -111,6 +112,8 @@ def run_job(
     for target in (options.plan_file, options.wpl_file):
         if target is not None:
             file_kind(target)
+    for target in _outputs(options):
+        _check_writable(target)
     timings: dict[str, float] = {}
 
     t0 = time.perf_counter()
@@ -187,6 +190,32 @@ def run_job(
             )
         timings["upload"] = time.perf_counter() - t0
     return report
+
+
+def _outputs(options: JobOptions) -> list[str]:
+    files = (options.plot_file, options.plan_file, options.wpl_file, options.geojson_file)
+    return [os.fspath(f) for f in files if f is not None]
+
+
+def _check_writable(target: str) -> None:
+    """Fail before anything is written if an output cannot be: no half-finished job.
+
+    Each file is written atomically, but without this check a good ``-o`` next to an
+    unwritable ``--wpl`` would leave the .plan (and the plot) behind although the job failed.
+    """
+    path = Path(target)
+    parent = path.parent
+    if path.is_dir():
+        problem = "is a directory"
+    elif not parent.exists():
+        problem = f"directory {os.fspath(parent)} does not exist"
+    elif not parent.is_dir():
+        problem = f"{os.fspath(parent)} is not a directory"
+    elif not os.access(parent, os.W_OK | os.X_OK):
+        problem = f"directory {os.fspath(parent)} is not writable"
+    else:
+        return
+    raise MissionFileError(f"{target}: cannot write file: {problem}")
 
 
 def _raw_radii(spec: MapSpec) -> Any:
