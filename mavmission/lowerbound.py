@@ -152,9 +152,12 @@ def enclosure_2d(problem: Problem) -> Enclosure | None:
     # Reference curve from start to goal: the segment, or a bent one if it is degenerate.
     span = g - s
     perp = np.array([-span[1], span[0]])
-    for attempt in range(6):
-        w = s + 0.5 * span + perp * (0.0 if attempt == 0 else 1e-3 * attempt * (-1) ** attempt)
-        parity, degenerate = _edge_parity(c, pairs, feet, wall_pairs, [s, w, g])
+    for attempt in range(8):
+        ref = [s, g]
+        if attempt:
+            w = s + (0.5 + 0.037 * attempt) * span + perp * (0.013 * attempt * (-1) ** attempt)
+            ref = [s, w, g]
+        parity, degenerate = _edge_parity(c, pairs, feet, wall_pairs, ref)
         if not degenerate:
             break
     else:
@@ -385,7 +388,7 @@ class _TangentGraph:
             self.edges[a].append((b, w))
             self.edges[b].append((a, w))
 
-    def solve(self, deadline: float) -> list[int] | None:
+    def solve(self, deadline: float, budget: list[int]) -> list[int] | None:
         """A* from start to goal; returns the node sequence or None if unreachable."""
         self.start_edges()
         dist: dict[int, float] = {0: 0.0}
@@ -405,7 +408,8 @@ class _TangentGraph:
                 return path[::-1]
             ci = self.circle[u]
             if ci >= 0 and not self.built[ci]:
-                if time.monotonic() > deadline:
+                budget[0] -= self.k
+                if time.monotonic() > deadline or budget[0] < 0:
                     raise TimeoutError
                 self.build(ci)
             for v, w in self.edges[u]:
@@ -479,8 +483,14 @@ def _bitangents(
     return np.concatenate(p1s), np.concatenate(p2s), np.concatenate(js), np.concatenate(kinds)
 
 
-def length_bound_2d(problem: Problem, deadline: float) -> LengthBound:
-    """Exact shortest path length among the discs, by lazy constraint generation."""
+def length_bound_2d(problem: Problem, deadline: float, work: int = 10**9) -> LengthBound:
+    """Exact shortest path length among the discs, by lazy constraint generation.
+
+    ``work`` caps the effort (circle builds x subset size) so that the answer does not depend
+    on the machine's speed; ``deadline`` is only a safety net. On either limit the best bound
+    so far (a shortest path among fewer discs) is returned, marked inexact.
+    """
+    budget = [work]
     c_all = np.asarray(problem.centers, float).reshape(-1, 2)
     r_all = np.asarray(problem.radii, float).reshape(-1)
     s = np.asarray(problem.start, float)
@@ -507,7 +517,7 @@ def length_bound_2d(problem: Problem, deadline: float) -> LengthBound:
         ids = np.array(sorted(subset), dtype=int)
         graph = _TangentGraph(s, g, c_all[ids], r_all[ids])
         try:
-            nodes = graph.solve(deadline)
+            nodes = graph.solve(deadline, budget)
         except TimeoutError:
             best.iterations = iterations
             return best
@@ -682,7 +692,56 @@ def _one_ball_detour(s: np.ndarray, g: np.ndarray, c: np.ndarray, r: float) -> f
     return math.sqrt(ds * ds - r * r) + math.sqrt(dg * dg - r * r) + r * (ang - a - b)
 
 
-def enclosure_3d(problem: Problem, max_cells: int = 2_000_000) -> Enclosure | None:
+def enclosure_3d(problem: Problem) -> Enclosure | None:
+    """Prove that a shell of overlapping balls (or balls and bounds) encloses start or goal.
+
+    First locally: for the chain of overlapping balls around start or goal, a fine voxel
+    grid over just that chain's extent; then globally over the workspace (coarser).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    c = np.asarray(problem.centers, float).reshape(-1, 3)
+    r = np.asarray(problem.radii, float).reshape(-1)
+    if not len(r):
+        return None
+    tree = cKDTree(c)
+    pairs = tree.query_pairs(2.0 * float(r.max()), output_type="ndarray")
+    if len(pairs):
+        dist = np.linalg.norm(c[pairs[:, 0]] - c[pairs[:, 1]], axis=1)
+        pairs = pairs[dist < r[pairs[:, 0]] + r[pairs[:, 1]]]
+    n = len(r)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    for name, p in (("goal", problem.goal), ("start", problem.start)):
+        pv = np.asarray(p, float)
+        for lab in np.unique(labels):
+            ids = np.nonzero(labels == lab)[0]
+            if len(ids) < 4:
+                continue
+            lo = (c[ids] - r[ids, None]).min(axis=0)
+            hi = (c[ids] + r[ids, None]).max(axis=0)
+            if not (np.all(pv > lo) and np.all(pv < hi)):
+                continue
+            h = float(np.median(r[ids])) / 4.0
+            h = max(h, float(((hi - lo + 2 * h).prod() / 3_000_000) ** (1 / 3)))
+            sub = Problem(
+                start=problem.start,
+                goal=problem.goal,
+                centers=c[ids],
+                radii=r[ids],
+                bounds=(tuple(lo - 2 * h), tuple(hi + 2 * h)),
+            )
+            found = _voxel_enclosure(sub, h, local=name)
+            if found is not None:
+                return Enclosure(tuple(int(ids[i]) for i in found.obstacles), name, False)
+    return _voxel_enclosure(problem, None)
+
+
+def _voxel_enclosure(
+    problem: Problem, cell: float | None, max_cells: int = 2_000_000, local: str | None = None
+) -> Enclosure | None:
     """Voxel certificate: start and goal in different 26-connected non-covered cell sets.
 
     A cell counts as blocked only if its whole closed cube lies inside one ball (all eight
@@ -713,7 +772,7 @@ def enclosure_3d(problem: Problem, max_cells: int = 2_000_000) -> Enclosure | No
     ext = hi - lo
     if np.any(ext <= 0):
         return None
-    h = max(float(np.median(r)) / 2.5, float((ext.prod() / max_cells) ** (1 / 3)))
+    h = cell or max(float(np.median(r)) / 2.5, float((ext.prod() / max_cells) ** (1 / 3)))
     shape = np.maximum(1, np.ceil(ext / h).astype(int))
     owner = np.full(tuple(shape), -1, dtype=np.int32)
     for i in np.nonzero(r > h * math.sqrt(3) / 2)[0]:
@@ -723,8 +782,8 @@ def enclosure_3d(problem: Problem, max_cells: int = 2_000_000) -> Enclosure | No
             continue
         axes = [lo[k] + h * np.arange(clo[k], chi[k] + 1) - c[i, k] for k in range(3)]
         d2 = axes[0][:, None, None] ** 2 + axes[1][None, :, None] ** 2 + axes[2][None, None, :] ** 2
-        inside = d2 < r[i] ** 2
-        cell = (
+        inside: np.ndarray = np.asarray(d2 < r[i] ** 2)
+        cube: np.ndarray = np.asarray(
             inside[:-1, :-1, :-1]
             & inside[1:, :-1, :-1]
             & inside[:-1, 1:, :-1]
@@ -735,13 +794,37 @@ def enclosure_3d(problem: Problem, max_cells: int = 2_000_000) -> Enclosure | No
             & inside[1:, 1:, 1:]
         )
         view = owner[clo[0] : chi[0], clo[1] : chi[1], clo[2] : chi[2]]
-        view[cell & (view < 0)] = i
+        view[cube & (view < 0)] = i
     free = owner < 0
     labels, _ = ndimage.label(free, structure=np.ones((3, 3, 3), dtype=bool))
 
     def cell_of(p: np.ndarray) -> tuple[int, ...]:
         return tuple(int(v) for v in np.clip(np.floor((p - lo) / h).astype(int), 0, shape - 1))
 
+    if local is not None:
+        # Local box around one chain: the point is enclosed iff its component never
+        # reaches the box's outer layer (the other point may lie outside the box).
+        p = s if local == "start" else g
+        lab = labels[cell_of(p)]
+        if lab == 0:
+            return None
+        comp = labels == lab
+        if (
+            comp[0].any()
+            or comp[-1].any()
+            or comp[:, 0].any()
+            or comp[:, -1].any()
+            or comp[:, :, 0].any()
+            or comp[:, :, -1].any()
+        ):
+            return None
+        other = g if local == "start" else s
+        inside_box = bool(np.all(other >= lo) and np.all(other <= hi))
+        if inside_box and labels[cell_of(other)] == lab:
+            return None
+        ring = ndimage.binary_dilation(comp, structure=np.ones((3, 3, 3), dtype=bool)) & ~free
+        ids = sorted({int(v) for v in np.unique(owner[ring]) if v >= 0})
+        return Enclosure(tuple(ids), local, False)
     ls = labels[cell_of(s)]
     lg = labels[cell_of(g)]
     if ls == 0 or lg == 0 or ls == lg:

@@ -39,6 +39,8 @@ from mavmission.lowerbound import (
 from mavmission.problem import PlanResult, PlanStatus, Point, Problem
 from mavmission.spatial import Obstacles
 
+#: Work cap of the lower-bound computation (circle builds x relaxation size).
+LB_WORK = 12_000
 Done = Callable[..., PlanResult]
 Vec = np.ndarray[Any, Any]
 
@@ -182,11 +184,9 @@ def _plan_2d(
         return done(
             PlanStatus.NO_PATH, None, math.inf, enc.reason(problem), certificate="enclosure"
         )
-    now = time.monotonic()
-    # Aim for a fraction of a second (the hard limit is the map's time_limit): bound first,
-    # then the search, then polishing.
-    target = min(max(0.0, deadline - now), 0.35 + 0.00045 * obs.n)
-    lbres = length_bound_2d(problem, now + 0.25 * target)
+    # Effort is bounded by work counts, not by the clock, so that the same input always gives
+    # the same output; the map's time_limit is only a safety net.
+    lbres = length_bound_2d(problem, deadline, work=LB_WORK)
     if not lbres.feasible:
         return done(
             PlanStatus.NO_PATH,
@@ -202,12 +202,11 @@ def _plan_2d(
         start,
         goal,
         tc,
-        min(deadline, now + 0.75 * target),
+        deadline,
         p,
         problem.max_turn_deg,
-        hard_deadline=deadline,
     )
-    best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, now + target, deadline)
+    best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, deadline)
     stats = {
         "length_bound": lbres.length,
         "length_bound_exact": lbres.exact,
@@ -230,16 +229,16 @@ def _polish(
     obs: Obstacles,
     tc: float,
     max_turn: float | None,
-    soft: float,
-    hard: float,
+    deadline: float,
+    count: int = 2,
 ) -> tuple[list[Vec] | None, float]:
-    """Refine the raw paths (cheapest first) until the soft deadline; keep the best."""
+    """Refine the ``count`` cheapest raw paths; keep the best."""
     best: list[Vec] | None = None
     best_cost = math.inf
-    for k, path in enumerate(paths):
-        if k > 0 and time.monotonic() > soft:
+    for k, path in enumerate(paths[:count]):
+        if k > 0 and time.monotonic() > deadline:
             break
-        ref = refine_path(path, obs, tc, max_turn, hard if k == 0 else min(hard, soft + 0.1))
+        ref = refine_path(path, obs, tc, max_turn, deadline)
         if not obs.path_free(ref) or not _turn_ok(ref, max_turn):
             continue
         c = _cost(ref, tc)
@@ -428,10 +427,8 @@ def fan_search(
     params: SearchParams,
     max_turn: float | None = None,
     n_paths: int = 4,
-    hard_deadline: float | None = None,
 ) -> list[list[Vec]]:
     """Bidirectional turn-level beam search over exact ray fans; a few cheapest raw paths."""
-    hard_deadline = deadline if hard_deadline is None else max(deadline, hard_deadline)
     lo, hi = obs.search_lo, obs.search_hi
     ext = hi - lo
     cs = float(max(ext) * params.cell_frac)
@@ -443,21 +440,19 @@ def fan_search(
     ub = math.inf
     for _level in range(params.levels):
         progressed = False
-        # The soft deadline only counts once some path is known; then the hard one.
-        limit = deadline if found else hard_deadline
         for me, other, tag in ((fwd, rev, "f"), (rev, fwd, "r")):
-            if time.monotonic() > limit or not len(me.anchors):
+            if time.monotonic() > deadline or not len(me.anchors):
                 continue
             for total, a in me.closing():
                 found.append((total, tag, a, -1))
                 ub = min(ub, total)
-            joins = me.expand(ub, other, limit)
+            joins = me.expand(ub, other, deadline)
             joins.sort()
             for total, a, b in joins[:20]:
                 found.append((total, tag + "j", a, b))
                 ub = min(ub, total + 2 * cs + tc)
             progressed = progressed or bool(len(me.anchors))
-        if not progressed or time.monotonic() > (deadline if found else hard_deadline):
+        if not progressed or time.monotonic() > deadline:
             break
     found.sort(key=lambda x: x[0])
     out: list[list[Vec]] = []
@@ -664,12 +659,9 @@ def _plan_3d(
     r3 = obs.r - obs.margin
     ids = obs.ids
     candidates: list[list[np.ndarray]] = []
-    t_start = time.monotonic()
-    search_end = t_start + 0.7 * max(0.0, deadline - t_start)
     p2 = params or SearchParams(rays=360, beam=30, levels=10)
     for k in range(n_planes):
-        now = time.monotonic()
-        if now > search_end:
+        if time.monotonic() > deadline:
             break
         psi = math.pi * k / n_planes
         w = math.cos(psi) * e1 + math.sin(psi) * e2
@@ -692,15 +684,14 @@ def _plan_3d(
         _ = ids
         s2 = np.zeros(2)
         g2 = np.array([float(np.linalg.norm(goal - start)), 0.0])
-        budget_end = min(search_end, now + (search_end - now) / max(1, n_planes - k))
-        paths2 = fan_search(obs2, s2, g2, tc, budget_end, p2, problem.max_turn_deg, n_paths=2)
+        paths2 = fan_search(obs2, s2, g2, tc, deadline, p2, problem.max_turn_deg, n_paths=2)
         for path2 in paths2:
             path3 = [start + basis @ q for q in path2]
             path3[0], path3[-1] = start.copy(), goal.copy()
             if obs.path_free(path3):
                 candidates.append(path3)
     candidates.sort(key=lambda pth: _cost(pth, tc))
-    best, best_cost = _polish(candidates[:4], obs, tc, problem.max_turn_deg, deadline, deadline)
+    best, best_cost = _polish(candidates, obs, tc, problem.max_turn_deg, deadline, count=3)
     stats = {"length_bound": lower - tc, "min_turns": 1, "planes": n_planes}
     if best is None:
         why = "no path found in the search planes within the time limit"
