@@ -674,7 +674,7 @@ def _plan_3d(
         half = None
         if obs.A is not None and obs.b is not None:
             a2 = obs.A @ basis
-            b2 = obs.b + obs.margin - obs.A @ start
+            b2 = obs.b - obs.A @ start
             keep = np.linalg.norm(a2, axis=1) > 1e-12
             half = (a2[keep], b2[keep])
         corners = _box_corners(obs.search_lo, obs.search_hi) - start

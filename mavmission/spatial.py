@@ -57,7 +57,8 @@ class Obstacles:
             a_mat = np.asarray(halfplanes[0], float)
             norms = np.linalg.norm(a_mat, axis=1)
             self.A = a_mat / norms[:, None]
-            self.b = np.asarray(halfplanes[1], float) / norms - margin
+            # No margin on the bounds: a vertex on the boundary is valid (closed box).
+            self.b = np.asarray(halfplanes[1], float) / norms
         self._dirs: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
         #: Box that bounds rays and the search grid even when the map has no bounds.
         self.search_lo = np.asarray(search_box[0], float)
