@@ -1,0 +1,231 @@
+#!/usr/bin/env python3
+"""Benchmark the planners on a folder of maps and print a Markdown table per family.
+
+    python bench/planner.py [MAPS_DIR] [--quick] [--only optimal,seed,ompl] [--match GLOB]
+
+Methods: ``optimal`` and ``seed`` (time = median of 3 runs, 1 with --quick) and, when the
+``bench`` extra is installed (``pip install -e '.[bench]'``), OMPL's RRT*, PRM* and BIT* with
+exact motion checks, snapshots after 1 s and 5 s of solving, each simplified
+(``PathSimplifier.simplifyMax`` + exact greedy vertex removal). Every path is checked with
+the independent checker; cost/LB uses the optimal planner's certified lower bound.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import math
+import os
+import re
+import statistics
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from mavmission.geometry import check_path, path_cost
+from mavmission.mapfile import load_map
+from mavmission.planner import plan
+from mavmission.problem import PlanResult, Problem
+from mavmission.spatial import Obstacles
+
+
+@dataclass
+class Row:
+    method: str
+    time_s: float
+    path: tuple[tuple[float, ...], ...]
+    note: str = ""
+
+
+def median_time(fn: Callable[[], PlanResult], runs: int) -> tuple[PlanResult, float]:
+    times = []
+    result = None
+    for _ in range(runs):
+        t = time.perf_counter()
+        result = fn()
+        times.append(time.perf_counter() - t)
+    assert result is not None
+    return result, statistics.median(times)
+
+
+def run_ompl(problem: Problem, name: str, budgets: Sequence[float]) -> list[Row]:
+    from ompl import base as ob
+    from ompl import geometric as og
+
+    try:
+        from ompl import util as ou
+
+        ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    except Exception:
+        pass
+    dim = problem.dim
+    obs = Obstacles.from_problem(problem)
+    lo, hi = obs.search_lo, obs.search_hi
+    space = ob.RealVectorStateSpace(dim)
+    bounds = ob.RealVectorBounds(dim)
+    for i in range(dim):
+        bounds.setLow(i, float(lo[i]))
+        bounds.setHigh(i, float(hi[i]))
+    space.setBounds(bounds)
+    si = ob.SpaceInformation(space)
+
+    class Valid(ob.StateValidityChecker):  # type: ignore[misc]
+        def isValid(self, s: Any) -> bool:
+            return obs.point_ok([s[i] for i in range(dim)])
+
+    class Motion(ob.MotionValidator):  # type: ignore[misc]
+        def checkMotion(self, s1: Any, s2: Any, *rest: Any) -> bool:
+            return obs.segment_free([s1[i] for i in range(dim)], [s2[i] for i in range(dim)])
+
+    checker = Valid(si)
+    motion = Motion(si)
+    si.setStateValidityChecker(checker)
+    si.setMotionValidator(motion)
+    si.setup()
+    start = space.allocState()
+    goal = space.allocState()
+    for i in range(dim):
+        start[i] = float(problem.start[i])
+        goal[i] = float(problem.goal[i])
+    pdef = ob.ProblemDefinition(si)
+    pdef.setStartAndGoalStates(start, goal, 1e-9)
+    pdef.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
+    planner = getattr(og, name)(si)
+    planner.setProblemDefinition(pdef)
+    planner.setup()
+    rows = []
+    spent = 0.0
+    t0 = time.perf_counter()
+    for budget in budgets:
+        planner.solve(max(0.01, budget - spent))
+        spent = budget
+        path: tuple[tuple[float, ...], ...] = ()
+        if pdef.hasExactSolution():
+            geo = og.PathGeometric(pdef.getSolutionPath())
+            og.PathSimplifier(si).simplifyMax(geo)
+            pts = [
+                tuple(float(geo.getState(k)[i]) for i in range(dim))
+                for k in range(geo.getStateCount())
+            ]
+            pts[0], pts[-1] = tuple(problem.start), tuple(problem.goal)
+            path = tuple(_greedy_drop(pts, obs))
+        rows.append(Row(f"{name}@{budget:g}s", time.perf_counter() - t0, path))
+    return rows
+
+
+def _greedy_drop(pts: list[tuple[float, ...]], obs: Obstacles) -> list[tuple[float, ...]]:
+    i = 1
+    while i < len(pts) - 1:
+        if obs.segment_free(pts[i - 1], pts[i + 1]):
+            del pts[i]
+        else:
+            i += 1
+    return pts
+
+
+def fmt(row: Row, problem: Problem, lb: float) -> str:
+    if not row.path:
+        return f"none{(' (' + row.note + ')') if row.note else ''}, {row.time_s:.2f}s"
+    ok = check_path(
+        row.path, problem.centers, problem.radii, bounds=problem.bounds, z_limits=problem.z_limits
+    ).ok
+    cost = path_cost(row.path, problem.turn_cost)
+    gap = f" x{cost / lb:.3f}" if lb > 0 and math.isfinite(lb) else ""
+    return f"{cost:.1f} ({len(row.path) - 2}){gap}, {row.time_s:.2f}s" + (
+        "" if ok else " **INVALID**"
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    here = Path(__file__).resolve().parent.parent
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("maps", nargs="?", default=str(here.parent / "shared" / "scenarios"))
+    ap.add_argument("--quick", action="store_true", help="1 run per method, OMPL at 1 s only")
+    ap.add_argument("--only", default="optimal,seed,ompl", help="methods to run")
+    ap.add_argument("--match", default="*.yaml", help="glob on map file names")
+    ap.add_argument("--seed-time", type=float, default=5.0, help="seed planner budget (s)")
+    args = ap.parse_args(argv)
+    methods = set(args.only.split(","))
+    runs = 1 if args.quick else 3
+    budgets = [1.0] if args.quick else [1.0, 5.0]
+    files = sorted(
+        (p for p in Path(args.maps).glob("*.yaml") if fnmatch.fnmatch(p.name, args.match)),
+        key=_sort_key,
+    )
+    if not files:
+        print(f"no maps matching {args.match} in {args.maps}", file=sys.stderr)
+        return 2
+    have_seed = False
+    if "seed" in methods:
+        try:
+            import mavmission.seed  # noqa: F401
+
+            have_seed = True
+        except ImportError:
+            print("seed: mavmission.seed is not installed; skipped", file=sys.stderr)
+    have_ompl = False
+    if "ompl" in methods:
+        try:
+            import ompl.geometric  # noqa: F401
+
+            have_ompl = True
+        except ImportError as exc:
+            print(f"ompl: cannot import ({exc}); skipped", file=sys.stderr)
+    current = None
+    header: list[str] = []
+    for path in files:
+        family = _family(path.name)
+        problem = Problem.from_map(load_map(path))
+        opt, t_opt = median_time(lambda p=problem: plan(p, "optimal"), runs)
+        lb = opt.lower_bound
+        rows = [Row("optimal", t_opt, opt.waypoints, "" if opt.found else opt.status.value)]
+        if have_seed:
+            sp = replace(problem, time_limit=args.seed_time)
+            seed, t_seed = median_time(lambda p=sp: plan(p, "seed"), runs)
+            rows.append(
+                Row("seed", t_seed, seed.waypoints, "" if seed.found else seed.status.value)
+            )
+        if have_ompl:
+            for name in ("RRTstar", "PRMstar", "BITstar"):
+                rows.extend(run_ompl(problem, name, budgets))
+        if family != current:
+            current = family
+            header = [r.method for r in rows]
+            print(f"\n### {family}\n")
+            print("| N | LB | " + " | ".join(header) + " |")
+            print("|---|---|" + "---|" * len(header))
+        lb_text = (
+            f"{lb:.1f}"
+            if math.isfinite(lb)
+            else "no path (proved)"
+            if opt.status.value == "no_path"
+            else "-"
+        )
+        n = re.search(r"N(\d+)", path.name)
+        cells = [fmt(r, problem, lb) for r in rows]
+        print(
+            f"| {n.group(1) if n else path.stem} | {lb_text} | " + " | ".join(cells) + " |",
+            flush=True,
+        )
+    print()
+    print(f"cells: cost (turns) xCOST/LB, time (median of {runs}); machine: {os.cpu_count()} cores")
+    return 0
+
+
+def _family(name: str) -> str:
+    m = re.match(r"(.+?)_(\dd)_N\d+", name)
+    return f"{m.group(1)}, {m.group(2).upper()}" if m else name
+
+
+def _sort_key(p: Path) -> tuple[str, int]:
+    m = re.search(r"N(\d+)", p.name)
+    return (_family(p.name), int(m.group(1)) if m else 0)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
