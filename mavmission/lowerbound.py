@@ -199,66 +199,57 @@ def _edge_parity(
 
 
 def _odd_cycle(n: int, edges: np.ndarray, parity: np.ndarray) -> list[int] | None:
-    """A cycle with odd total parity in the graph, as a vertex list, or None."""
-    parent = list(range(n))
-    par = [0] * n  # parity to parent
+    """A cycle with odd total parity in the graph, as a vertex list, or None.
 
-    def find(x: int) -> tuple[int, int]:
-        p = 0
-        path = []
-        while parent[x] != x:
-            path.append(x)
-            p ^= par[x]
-            x = parent[x]
-        root = x
-        # path compression with parity
-        acc = p
-        for y in path:
-            nxt_par = par[y]
-            parent[y] = root
-            par[y] = acc
-            acc ^= nxt_par
-        return root, p
+    Breadth-first spanning forest with parity potentials (scipy); an edge whose endpoints'
+    potentials disagree with its own parity closes an odd cycle with the tree paths.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-    conflict = -1
-    for k in range(len(edges)):
-        u, v = int(edges[k, 0]), int(edges[k, 1])
-        w = int(parity[k])
-        ru, pu = find(u)
-        rv, pv = find(v)
-        if ru == rv:
-            if pu ^ pv ^ w:
-                conflict = k
-                break
-        else:
-            parent[ru] = rv
-            par[ru] = pu ^ pv ^ w
-    if conflict < 0:
+    if not len(edges):
         return None
-    # Rebuild a spanning tree of the conflict edge's component (edges before it) and close
-    # the cycle through the conflicting edge.
-    u0, v0 = int(edges[conflict, 0]), int(edges[conflict, 1])
-    adj: dict[int, list[int]] = {}
-    for k in range(conflict):
-        a, b = int(edges[k, 0]), int(edges[k, 1])
-        adj.setdefault(a, []).append(b)
-        adj.setdefault(b, []).append(a)
-    prev = {u0: u0}
-    queue = [u0]
-    head = 0
-    while head < len(queue):
-        x = queue[head]
-        head += 1
-        if x == v0:
-            break
-        for y in adj.get(x, ()):
-            if y not in prev:
-                prev[y] = x
-                queue.append(y)
-    cycle = [v0]
-    while cycle[-1] != u0:
-        cycle.append(prev[cycle[-1]])
-    return cycle
+    u_all = edges[:, 0].astype(np.int64)
+    v_all = edges[:, 1].astype(np.int64)
+    w_all = parity.astype(np.int8)
+    graph = coo_matrix(
+        (np.ones(2 * len(edges)), (np.r_[u_all, v_all], np.r_[v_all, u_all])), shape=(n, n)
+    ).tocsr()
+    _, labels = connected_components(graph, directed=False)
+    # Only components with at least one crossing edge can separate start from goal.
+    odd_labels = np.unique(labels[u_all[w_all == 1]])
+    key = np.r_[u_all * n + v_all, v_all * n + u_all]
+    kw = np.r_[w_all, w_all]
+    korder = np.argsort(key)
+    key_s, kw_s = key[korder], kw[korder]
+    pot = np.zeros(n, np.int8)
+    pred_all = np.full(n, -9999, np.int64)
+    for lab in odd_labels:
+        root = int(np.nonzero(labels == lab)[0][0])
+        order, pred = breadth_first_order(graph, root, directed=False, return_predecessors=True)
+        pred_all[order] = pred[order]
+        parents = pred[order[1:]]
+        w_tree = kw_s[np.searchsorted(key_s, parents * n + order[1:])]
+        for node, par_node, w in zip(order[1:], parents, w_tree, strict=True):
+            pot[node] = pot[par_node] ^ w
+    in_odd = np.isin(labels[u_all], odd_labels)
+    bad = np.nonzero(in_odd & ((pot[u_all] ^ pot[v_all] ^ w_all) == 1))[0]
+    if not len(bad):
+        return None
+    u0, v0 = int(u_all[bad[0]]), int(v_all[bad[0]])
+
+    def chain(x: int) -> list[int]:
+        out = [x]
+        while pred_all[out[-1]] >= 0:
+            out.append(int(pred_all[out[-1]]))
+        return out
+
+    cu, cv = chain(u0), chain(v0)
+    common = set(cu) & set(cv)
+    lca = next(x for x in cu if x in common)
+    path_u = cu[: cu.index(lca) + 1]
+    path_v = cv[: cv.index(lca)]
+    return path_u + path_v[::-1]
 
 
 def _point_in_polygon(p: np.ndarray, poly: np.ndarray) -> bool:
