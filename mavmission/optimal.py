@@ -654,7 +654,7 @@ def _plan_3d(
     if float(np.linalg.norm(e1)) < 0.5:
         e1 = _unit(np.cross(u, np.array([1.0, 0.0, 0.0])))
     e2 = np.cross(u, e1)
-    n_planes = 12
+    n_planes = 24 if obs.n <= 400 else 12
     c3 = obs.c
     r3 = obs.r - obs.margin
     ids = obs.ids
