@@ -38,6 +38,7 @@ __all__ = [
     "enclosure_3d",
     "length_bound_2d",
     "length_bound_3d",
+    "min_turns_2d",
 ]
 
 #: Obstacles are shrunk by this much for bounds and certificates (rounding safety).
@@ -638,6 +639,106 @@ def _segment_hits(
     t = np.zeros(len(cand)) if dd == 0 else np.clip(rel @ d / dd, 0.0, 1.0)
     dist = np.hypot(*(rel - t[:, None] * d).T)
     return np.asarray(cand[dist < r[cand] - LB_SLACK_M])
+
+
+# ============================================================================ 2D turns
+
+
+def _sector_triangles(
+    q: np.ndarray, c: np.ndarray, r: np.ndarray, box: tuple[np.ndarray, np.ndarray] | None, k: int
+) -> np.ndarray:
+    """(k, 3, 2) triangles that together contain everything visible from ``q``.
+
+    Bin m covers directions [m, m+1] x 2pi/k. Its reach is bounded by the nearest disc that
+    blocks the *whole* bin (its hit distance is largest at a bin edge) and by the box; the
+    sector of that radius lies inside the triangle (q, q + R' u_m, q + R' u_m+1) with
+    R' = R / cos(pi/k).
+    """
+    step = TWO_PI / k
+    edges = step * np.arange(k + 1)
+    reach = np.full(k, np.inf)
+    if box is not None:
+        lo, hi = box
+        corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+        reach[:] = float(np.max(np.hypot(*(corners - q).T)))
+    if len(r):
+        rel = c - q
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        ok = d > r
+        rel, d, rr = rel[ok], d[ok], r[ok]
+        theta = np.mod(np.arctan2(rel[:, 1], rel[:, 0]), TWO_PI)
+        alpha = np.arcsin(rr / d)
+        i0 = np.ceil((theta - alpha) / step).astype(np.int64)
+        i1 = np.floor((theta + alpha) / step).astype(np.int64) - 1  # last fully covered bin
+        cnt = np.maximum(0, i1 - i0 + 1)
+        total = int(cnt.sum())
+        if total:
+            disc = np.repeat(np.arange(len(rr)), cnt)
+            offs = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            b = i0[disc] + offs
+            worst = np.zeros(total)
+            for edge in (b, b + 1):
+                psi = edge * step - theta[disc]
+                sn = d[disc] * np.sin(psi)
+                t = d[disc] * np.cos(psi) - np.sqrt(np.maximum(0.0, rr[disc] ** 2 - sn**2))
+                worst = np.maximum(worst, t)
+            np.minimum.at(reach, np.mod(b, k), worst)
+    big = 1e9
+    reach = np.minimum(reach, big) / math.cos(step / 2)
+    u = np.stack([np.cos(edges), np.sin(edges)], axis=1)
+    tri = np.empty((k, 3, 2))
+    tri[:, 0] = q
+    tri[:, 1] = q + reach[:, None] * u[:-1]
+    tri[:, 2] = q + reach[:, None] * u[1:]
+    return tri
+
+
+def _triangles_intersect(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Separating-axis test for pairs of triangles a[m], b[m] (closed; touching counts)."""
+    out = np.ones(len(a), bool)
+    for tri in (a, b):
+        for e in range(3):
+            edge = tri[:, (e + 1) % 3] - tri[:, e]
+            axis = np.stack([-edge[:, 1], edge[:, 0]], axis=1)
+            pa = np.einsum("mij,mj->mi", a, axis)
+            pb = np.einsum("mij,mj->mi", b, axis)
+            sep = (pa.max(axis=1) < pb.min(axis=1) - 1e-9) | (
+                pb.max(axis=1) < pa.min(axis=1) - 1e-9
+            )
+            out &= ~sep
+    return out
+
+
+def min_turns_2d(problem: Problem, bins: int = 720) -> int:
+    """Proven minimum number of turns: 0, 1 (straight blocked) or 2 (no point sees both)."""
+    s = np.asarray(problem.start, float)
+    g = np.asarray(problem.goal, float)
+    c = np.asarray(problem.centers, float).reshape(-1, 2)
+    r = np.asarray(problem.radii, float).reshape(-1) - LB_SLACK_M
+    if not len(_segment_hits(s, g, c, r + LB_SLACK_M)):
+        return 0
+    box = None
+    if problem.bounds is not None:
+        box = (np.asarray(problem.bounds[0], float), np.asarray(problem.bounds[1], float))
+    ts = _sector_triangles(s, c, r, box, bins)
+    tg = _sector_triangles(g, c, r, box, bins)
+    lo_s, hi_s = ts.min(axis=1), ts.max(axis=1)
+    lo_g, hi_g = tg.min(axis=1), tg.max(axis=1)
+    if box is not None:  # visible points also lie in the box
+        lo_s, hi_s = np.maximum(lo_s, box[0]), np.minimum(hi_s, box[1])
+        lo_g, hi_g = np.maximum(lo_g, box[0]), np.minimum(hi_g, box[1])
+    overlap = (
+        (lo_s[:, None, 0] <= hi_g[None, :, 0])
+        & (lo_g[None, :, 0] <= hi_s[:, None, 0])
+        & (lo_s[:, None, 1] <= hi_g[None, :, 1])
+        & (lo_g[None, :, 1] <= hi_s[:, None, 1])
+    )
+    ii, jj = np.nonzero(overlap)
+    for k0 in range(0, len(ii), 200_000):
+        sl = slice(k0, k0 + 200_000)
+        if np.any(_triangles_intersect(ts[ii[sl]], tg[jj[sl]])):
+            return 1
+    return 2
 
 
 # ============================================================================ 3D

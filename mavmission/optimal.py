@@ -35,6 +35,7 @@ from mavmission.lowerbound import (
     enclosure_3d,
     length_bound_2d,
     length_bound_3d,
+    min_turns_2d,
 )
 from mavmission.problem import PlanResult, PlanStatus, Point, Problem
 from mavmission.spatial import Obstacles
@@ -195,7 +196,8 @@ def _plan_2d(
             f"the {lbres.discs} discs near the straight line leave no way from start to goal",
             certificate="relaxation",
         )
-    lower = lbres.length + tc
+    turns_lb = max(1, min_turns_2d(problem))
+    lower = lbres.length + tc * turns_lb
     p = params or _default_params(obs.n, 2)
     paths = fan_search(
         obs,
@@ -210,7 +212,7 @@ def _plan_2d(
     stats = {
         "length_bound": lbres.length,
         "length_bound_exact": lbres.exact,
-        "min_turns": 1,
+        "min_turns": turns_lb,
         "relaxation_discs": lbres.discs,
     }
     if best is None:

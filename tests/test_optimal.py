@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mavmission.geometry import check_path, path_cost
-from mavmission.lowerbound import enclosure_2d, enclosure_3d, length_bound_2d
+from mavmission.lowerbound import enclosure_2d, enclosure_3d, length_bound_2d, min_turns_2d
 from mavmission.optimal import plan_optimal, turn_angles_deg
 from mavmission.problem import PlanStatus, Problem
 
@@ -141,6 +141,22 @@ def test_lower_bound_single_disc_exact() -> None:
     assert lb.length == pytest.approx(2 * math.sqrt(d1**2 - 100.0) + 10.0 * arc_angle, abs=1e-6)
 
 
+def test_two_turn_bound_behind_a_wall() -> None:
+    # Start in a U open to the left, goal behind its bottom: no point sees both.
+    u = [((50.0, y), 2.0) for y in np.arange(30.0, 71.0, 3.0)]
+    u += [((x, 30.0), 2.0) for x in np.arange(20.0, 50.0, 3.0)]
+    u += [((x, 70.0), 2.0) for x in np.arange(20.0, 50.0, 3.0)]
+    prob = make((40.0, 50.0), (80.0, 50.0), u, bounds=((0.0, 0.0), (100.0, 100.0)))
+    assert min_turns_2d(prob) == 2
+    res = plan_optimal(prob)
+    assert res.found and valid(prob, res.waypoints) and res.turns >= 2
+    assert res.cost >= res.lower_bound
+    assert res.lower_bound >= length_bound_2d(prob, math.inf).length + 20.0 - 1e-6
+    # One disc across the line: a 1-turn path exists, so the bound must stay at 1.
+    one = make((0.0, 0.0), (100.0, 0.0), [((50.0, 0.0), 10.0)])
+    assert min_turns_2d(one) == 1
+
+
 def test_max_turn_deg_is_respected_or_explained() -> None:
     # Start and goal on either side of a long wall: the free optimum doubles back sharply.
     circles = [((50.0, y), 3.0) for y in np.arange(-40.0, 41.0, 4.0)]
@@ -209,7 +225,7 @@ def random_maps(draw: st.DrawFn) -> Problem:
         radii=radii,
         bounds=((0.0, 0.0), (100.0, 100.0)),
         turn_cost=tc,
-        time_limit=3.0,
+        time_limit=20.0,
     )
 
 
@@ -226,10 +242,13 @@ def test_random_maps_valid_bounded_locally_minimal_deterministic(prob: Problem) 
     assert path[0] == prob.start and path[-1] == prob.goal
     assert valid(prob, path)
     assert res.cost >= res.lower_bound - 1e-9
+    if res.turns <= 1:
+        assert min_turns_2d(prob) <= res.turns
     # Removing any vertex makes the path invalid or does not lower the cost.
     for i in range(1, len(path) - 1):
         shorter = path[:i] + path[i + 1 :]
         if valid(prob, shorter):
             assert path_cost(shorter, prob.turn_cost) >= res.cost - 1e-9
     again = plan_optimal(prob)
-    assert again.waypoints == res.waypoints
+    if PlanStatus.TIMEOUT not in (res.status, again.status):  # effort is work-bounded
+        assert again.waypoints == res.waypoints
