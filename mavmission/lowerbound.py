@@ -38,6 +38,7 @@ __all__ = [
     "enclosure_3d",
     "length_bound_2d",
     "length_bound_3d",
+    "min_turns_2d",
 ]
 
 #: Obstacles are shrunk by this much for bounds and certificates (rounding safety).
@@ -152,9 +153,12 @@ def enclosure_2d(problem: Problem) -> Enclosure | None:
     # Reference curve from start to goal: the segment, or a bent one if it is degenerate.
     span = g - s
     perp = np.array([-span[1], span[0]])
-    for attempt in range(6):
-        w = s + 0.5 * span + perp * (0.0 if attempt == 0 else 1e-3 * attempt * (-1) ** attempt)
-        parity, degenerate = _edge_parity(c, pairs, feet, wall_pairs, [s, w, g])
+    for attempt in range(8):
+        ref = [s, g]
+        if attempt:
+            w = s + (0.5 + 0.037 * attempt) * span + perp * (0.013 * attempt * (-1) ** attempt)
+            ref = [s, w, g]
+        parity, degenerate = _edge_parity(c, pairs, feet, wall_pairs, ref)
         if not degenerate:
             break
     else:
@@ -196,66 +200,57 @@ def _edge_parity(
 
 
 def _odd_cycle(n: int, edges: np.ndarray, parity: np.ndarray) -> list[int] | None:
-    """A cycle with odd total parity in the graph, as a vertex list, or None."""
-    parent = list(range(n))
-    par = [0] * n  # parity to parent
+    """A cycle with odd total parity in the graph, as a vertex list, or None.
 
-    def find(x: int) -> tuple[int, int]:
-        p = 0
-        path = []
-        while parent[x] != x:
-            path.append(x)
-            p ^= par[x]
-            x = parent[x]
-        root = x
-        # path compression with parity
-        acc = p
-        for y in path:
-            nxt_par = par[y]
-            parent[y] = root
-            par[y] = acc
-            acc ^= nxt_par
-        return root, p
+    Breadth-first spanning forest with parity potentials (scipy); an edge whose endpoints'
+    potentials disagree with its own parity closes an odd cycle with the tree paths.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-    conflict = -1
-    for k in range(len(edges)):
-        u, v = int(edges[k, 0]), int(edges[k, 1])
-        w = int(parity[k])
-        ru, pu = find(u)
-        rv, pv = find(v)
-        if ru == rv:
-            if pu ^ pv ^ w:
-                conflict = k
-                break
-        else:
-            parent[ru] = rv
-            par[ru] = pu ^ pv ^ w
-    if conflict < 0:
+    if not len(edges):
         return None
-    # Rebuild a spanning tree of the conflict edge's component (edges before it) and close
-    # the cycle through the conflicting edge.
-    u0, v0 = int(edges[conflict, 0]), int(edges[conflict, 1])
-    adj: dict[int, list[int]] = {}
-    for k in range(conflict):
-        a, b = int(edges[k, 0]), int(edges[k, 1])
-        adj.setdefault(a, []).append(b)
-        adj.setdefault(b, []).append(a)
-    prev = {u0: u0}
-    queue = [u0]
-    head = 0
-    while head < len(queue):
-        x = queue[head]
-        head += 1
-        if x == v0:
-            break
-        for y in adj.get(x, ()):
-            if y not in prev:
-                prev[y] = x
-                queue.append(y)
-    cycle = [v0]
-    while cycle[-1] != u0:
-        cycle.append(prev[cycle[-1]])
-    return cycle
+    u_all = edges[:, 0].astype(np.int64)
+    v_all = edges[:, 1].astype(np.int64)
+    w_all = parity.astype(np.int8)
+    graph = coo_matrix(
+        (np.ones(2 * len(edges)), (np.r_[u_all, v_all], np.r_[v_all, u_all])), shape=(n, n)
+    ).tocsr()
+    _, labels = connected_components(graph, directed=False)
+    # Only components with at least one crossing edge can separate start from goal.
+    odd_labels = np.unique(labels[u_all[w_all == 1]])
+    key = np.r_[u_all * n + v_all, v_all * n + u_all]
+    kw = np.r_[w_all, w_all]
+    korder = np.argsort(key)
+    key_s, kw_s = key[korder], kw[korder]
+    pot = np.zeros(n, np.int8)
+    pred_all = np.full(n, -9999, np.int64)
+    for lab in odd_labels:
+        root = int(np.nonzero(labels == lab)[0][0])
+        order, pred = breadth_first_order(graph, root, directed=False, return_predecessors=True)
+        pred_all[order] = pred[order]
+        parents = pred[order[1:]]
+        w_tree = kw_s[np.searchsorted(key_s, parents * n + order[1:])]
+        for node, par_node, w in zip(order[1:], parents, w_tree, strict=True):
+            pot[node] = pot[par_node] ^ w
+    in_odd = np.isin(labels[u_all], odd_labels)
+    bad = np.nonzero(in_odd & ((pot[u_all] ^ pot[v_all] ^ w_all) == 1))[0]
+    if not len(bad):
+        return None
+    u0, v0 = int(u_all[bad[0]]), int(v_all[bad[0]])
+
+    def chain(x: int) -> list[int]:
+        out = [x]
+        while pred_all[out[-1]] >= 0:
+            out.append(int(pred_all[out[-1]]))
+        return out
+
+    cu, cv = chain(u0), chain(v0)
+    common = set(cu) & set(cv)
+    lca = next(x for x in cu if x in common)
+    path_u = cu[: cu.index(lca) + 1]
+    path_v = cv[: cv.index(lca)]
+    return path_u + path_v[::-1]
 
 
 def _point_in_polygon(p: np.ndarray, poly: np.ndarray) -> bool:
@@ -385,7 +380,7 @@ class _TangentGraph:
             self.edges[a].append((b, w))
             self.edges[b].append((a, w))
 
-    def solve(self, deadline: float) -> list[int] | None:
+    def solve(self, deadline: float, budget: list[int]) -> list[int] | None:
         """A* from start to goal; returns the node sequence or None if unreachable."""
         self.start_edges()
         dist: dict[int, float] = {0: 0.0}
@@ -405,7 +400,8 @@ class _TangentGraph:
                 return path[::-1]
             ci = self.circle[u]
             if ci >= 0 and not self.built[ci]:
-                if time.monotonic() > deadline:
+                budget[0] -= self.k
+                if time.monotonic() > deadline or budget[0] < 0:
                     raise TimeoutError
                 self.build(ci)
             for v, w in self.edges[u]:
@@ -479,8 +475,14 @@ def _bitangents(
     return np.concatenate(p1s), np.concatenate(p2s), np.concatenate(js), np.concatenate(kinds)
 
 
-def length_bound_2d(problem: Problem, deadline: float) -> LengthBound:
-    """Exact shortest path length among the discs, by lazy constraint generation."""
+def length_bound_2d(problem: Problem, deadline: float, work: int = 10**9) -> LengthBound:
+    """Exact shortest path length among the discs, by lazy constraint generation.
+
+    ``work`` caps the effort (circle builds x subset size) so that the answer does not depend
+    on the machine's speed; ``deadline`` is only a safety net. On either limit the best bound
+    so far (a shortest path among fewer discs) is returned, marked inexact.
+    """
+    budget = [work]
     c_all = np.asarray(problem.centers, float).reshape(-1, 2)
     r_all = np.asarray(problem.radii, float).reshape(-1)
     s = np.asarray(problem.start, float)
@@ -507,7 +509,7 @@ def length_bound_2d(problem: Problem, deadline: float) -> LengthBound:
         ids = np.array(sorted(subset), dtype=int)
         graph = _TangentGraph(s, g, c_all[ids], r_all[ids])
         try:
-            nodes = graph.solve(deadline)
+            nodes = graph.solve(deadline, budget)
         except TimeoutError:
             best.iterations = iterations
             return best
@@ -639,6 +641,106 @@ def _segment_hits(
     return np.asarray(cand[dist < r[cand] - LB_SLACK_M])
 
 
+# ============================================================================ 2D turns
+
+
+def _sector_triangles(
+    q: np.ndarray, c: np.ndarray, r: np.ndarray, box: tuple[np.ndarray, np.ndarray] | None, k: int
+) -> np.ndarray:
+    """(k, 3, 2) triangles that together contain everything visible from ``q``.
+
+    Bin m covers directions [m, m+1] x 2pi/k. Its reach is bounded by the nearest disc that
+    blocks the *whole* bin (its hit distance is largest at a bin edge) and by the box; the
+    sector of that radius lies inside the triangle (q, q + R' u_m, q + R' u_m+1) with
+    R' = R / cos(pi/k).
+    """
+    step = TWO_PI / k
+    edges = step * np.arange(k + 1)
+    reach = np.full(k, np.inf)
+    if box is not None:
+        lo, hi = box
+        corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+        reach[:] = float(np.max(np.hypot(*(corners - q).T)))
+    if len(r):
+        rel = c - q
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        ok = d > r
+        rel, d, rr = rel[ok], d[ok], r[ok]
+        theta = np.mod(np.arctan2(rel[:, 1], rel[:, 0]), TWO_PI)
+        alpha = np.arcsin(rr / d)
+        i0 = np.ceil((theta - alpha) / step).astype(np.int64)
+        i1 = np.floor((theta + alpha) / step).astype(np.int64) - 1  # last fully covered bin
+        cnt = np.maximum(0, i1 - i0 + 1)
+        total = int(cnt.sum())
+        if total:
+            disc = np.repeat(np.arange(len(rr)), cnt)
+            offs = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            b = i0[disc] + offs
+            worst = np.zeros(total)
+            for edge in (b, b + 1):
+                psi = edge * step - theta[disc]
+                sn = d[disc] * np.sin(psi)
+                t = d[disc] * np.cos(psi) - np.sqrt(np.maximum(0.0, rr[disc] ** 2 - sn**2))
+                worst = np.maximum(worst, t)
+            np.minimum.at(reach, np.mod(b, k), worst)
+    big = 1e9
+    reach = np.minimum(reach, big) / math.cos(step / 2)
+    u = np.stack([np.cos(edges), np.sin(edges)], axis=1)
+    tri = np.empty((k, 3, 2))
+    tri[:, 0] = q
+    tri[:, 1] = q + reach[:, None] * u[:-1]
+    tri[:, 2] = q + reach[:, None] * u[1:]
+    return tri
+
+
+def _triangles_intersect(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Separating-axis test for pairs of triangles a[m], b[m] (closed; touching counts)."""
+    out = np.ones(len(a), bool)
+    for tri in (a, b):
+        for e in range(3):
+            edge = tri[:, (e + 1) % 3] - tri[:, e]
+            axis = np.stack([-edge[:, 1], edge[:, 0]], axis=1)
+            pa = np.einsum("mij,mj->mi", a, axis)
+            pb = np.einsum("mij,mj->mi", b, axis)
+            sep = (pa.max(axis=1) < pb.min(axis=1) - 1e-9) | (
+                pb.max(axis=1) < pa.min(axis=1) - 1e-9
+            )
+            out &= ~sep
+    return out
+
+
+def min_turns_2d(problem: Problem, bins: int = 720) -> int:
+    """Proven minimum number of turns: 0, 1 (straight blocked) or 2 (no point sees both)."""
+    s = np.asarray(problem.start, float)
+    g = np.asarray(problem.goal, float)
+    c = np.asarray(problem.centers, float).reshape(-1, 2)
+    r = np.asarray(problem.radii, float).reshape(-1) - LB_SLACK_M
+    if not len(_segment_hits(s, g, c, r + LB_SLACK_M)):
+        return 0
+    box = None
+    if problem.bounds is not None:
+        box = (np.asarray(problem.bounds[0], float), np.asarray(problem.bounds[1], float))
+    ts = _sector_triangles(s, c, r, box, bins)
+    tg = _sector_triangles(g, c, r, box, bins)
+    lo_s, hi_s = ts.min(axis=1), ts.max(axis=1)
+    lo_g, hi_g = tg.min(axis=1), tg.max(axis=1)
+    if box is not None:  # visible points also lie in the box
+        lo_s, hi_s = np.maximum(lo_s, box[0]), np.minimum(hi_s, box[1])
+        lo_g, hi_g = np.maximum(lo_g, box[0]), np.minimum(hi_g, box[1])
+    overlap = (
+        (lo_s[:, None, 0] <= hi_g[None, :, 0])
+        & (lo_g[None, :, 0] <= hi_s[:, None, 0])
+        & (lo_s[:, None, 1] <= hi_g[None, :, 1])
+        & (lo_g[None, :, 1] <= hi_s[:, None, 1])
+    )
+    ii, jj = np.nonzero(overlap)
+    for k0 in range(0, len(ii), 200_000):
+        sl = slice(k0, k0 + 200_000)
+        if np.any(_triangles_intersect(ts[ii[sl]], tg[jj[sl]])):
+            return 1
+    return 2
+
+
 # ============================================================================ 3D
 
 
@@ -682,7 +784,56 @@ def _one_ball_detour(s: np.ndarray, g: np.ndarray, c: np.ndarray, r: float) -> f
     return math.sqrt(ds * ds - r * r) + math.sqrt(dg * dg - r * r) + r * (ang - a - b)
 
 
-def enclosure_3d(problem: Problem, max_cells: int = 2_000_000) -> Enclosure | None:
+def enclosure_3d(problem: Problem) -> Enclosure | None:
+    """Prove that a shell of overlapping balls (or balls and bounds) encloses start or goal.
+
+    First locally: for the chain of overlapping balls around start or goal, a fine voxel
+    grid over just that chain's extent; then globally over the workspace (coarser).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    c = np.asarray(problem.centers, float).reshape(-1, 3)
+    r = np.asarray(problem.radii, float).reshape(-1)
+    if not len(r):
+        return None
+    tree = cKDTree(c)
+    pairs = tree.query_pairs(2.0 * float(r.max()), output_type="ndarray")
+    if len(pairs):
+        dist = np.linalg.norm(c[pairs[:, 0]] - c[pairs[:, 1]], axis=1)
+        pairs = pairs[dist < r[pairs[:, 0]] + r[pairs[:, 1]]]
+    n = len(r)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    for name, p in (("goal", problem.goal), ("start", problem.start)):
+        pv = np.asarray(p, float)
+        for lab in np.unique(labels):
+            ids = np.nonzero(labels == lab)[0]
+            if len(ids) < 4:
+                continue
+            lo = (c[ids] - r[ids, None]).min(axis=0)
+            hi = (c[ids] + r[ids, None]).max(axis=0)
+            if not (np.all(pv > lo) and np.all(pv < hi)):
+                continue
+            h = float(np.median(r[ids])) / 4.0
+            h = max(h, float(((hi - lo + 2 * h).prod() / 3_000_000) ** (1 / 3)))
+            sub = Problem(
+                start=problem.start,
+                goal=problem.goal,
+                centers=c[ids],
+                radii=r[ids],
+                bounds=(tuple(lo - 2 * h), tuple(hi + 2 * h)),
+            )
+            found = _voxel_enclosure(sub, h, local=name)
+            if found is not None:
+                return Enclosure(tuple(int(ids[i]) for i in found.obstacles), name, False)
+    return _voxel_enclosure(problem, None)
+
+
+def _voxel_enclosure(
+    problem: Problem, cell: float | None, max_cells: int = 2_000_000, local: str | None = None
+) -> Enclosure | None:
     """Voxel certificate: start and goal in different 26-connected non-covered cell sets.
 
     A cell counts as blocked only if its whole closed cube lies inside one ball (all eight
@@ -713,7 +864,7 @@ def enclosure_3d(problem: Problem, max_cells: int = 2_000_000) -> Enclosure | No
     ext = hi - lo
     if np.any(ext <= 0):
         return None
-    h = max(float(np.median(r)) / 2.5, float((ext.prod() / max_cells) ** (1 / 3)))
+    h = cell or max(float(np.median(r)) / 2.5, float((ext.prod() / max_cells) ** (1 / 3)))
     shape = np.maximum(1, np.ceil(ext / h).astype(int))
     owner = np.full(tuple(shape), -1, dtype=np.int32)
     for i in np.nonzero(r > h * math.sqrt(3) / 2)[0]:
@@ -723,8 +874,8 @@ def enclosure_3d(problem: Problem, max_cells: int = 2_000_000) -> Enclosure | No
             continue
         axes = [lo[k] + h * np.arange(clo[k], chi[k] + 1) - c[i, k] for k in range(3)]
         d2 = axes[0][:, None, None] ** 2 + axes[1][None, :, None] ** 2 + axes[2][None, None, :] ** 2
-        inside = d2 < r[i] ** 2
-        cell = (
+        inside: np.ndarray = np.asarray(d2 < r[i] ** 2)
+        cube: np.ndarray = np.asarray(
             inside[:-1, :-1, :-1]
             & inside[1:, :-1, :-1]
             & inside[:-1, 1:, :-1]
@@ -735,13 +886,37 @@ def enclosure_3d(problem: Problem, max_cells: int = 2_000_000) -> Enclosure | No
             & inside[1:, 1:, 1:]
         )
         view = owner[clo[0] : chi[0], clo[1] : chi[1], clo[2] : chi[2]]
-        view[cell & (view < 0)] = i
+        view[cube & (view < 0)] = i
     free = owner < 0
     labels, _ = ndimage.label(free, structure=np.ones((3, 3, 3), dtype=bool))
 
     def cell_of(p: np.ndarray) -> tuple[int, ...]:
         return tuple(int(v) for v in np.clip(np.floor((p - lo) / h).astype(int), 0, shape - 1))
 
+    if local is not None:
+        # Local box around one chain: the point is enclosed iff its component never
+        # reaches the box's outer layer (the other point may lie outside the box).
+        p = s if local == "start" else g
+        lab = labels[cell_of(p)]
+        if lab == 0:
+            return None
+        comp = labels == lab
+        if (
+            comp[0].any()
+            or comp[-1].any()
+            or comp[:, 0].any()
+            or comp[:, -1].any()
+            or comp[:, :, 0].any()
+            or comp[:, :, -1].any()
+        ):
+            return None
+        other = g if local == "start" else s
+        inside_box = bool(np.all(other >= lo) and np.all(other <= hi))
+        if inside_box and labels[cell_of(other)] == lab:
+            return None
+        ring = ndimage.binary_dilation(comp, structure=np.ones((3, 3, 3), dtype=bool)) & ~free
+        ids = sorted({int(v) for v in np.unique(owner[ring]) if v >= 0})
+        return Enclosure(tuple(ids), local, False)
     ls = labels[cell_of(s)]
     lg = labels[cell_of(g)]
     if ls == 0 or lg == 0 or ls == lg:
