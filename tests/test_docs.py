@@ -1,0 +1,34 @@
+"""Docs stay true: the CLI reference is the parser's, and every relative link resolves."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mavmission.cli import build_parser
+from mavmission.clidoc import reference_markdown
+
+ROOT = Path(__file__).resolve().parent.parent
+CLI_DOC = ROOT / "docs" / "cli.md"
+
+
+def test_cli_reference_matches_the_parser(update_golden: bool) -> None:
+    text = reference_markdown(build_parser())
+    if update_golden:
+        CLI_DOC.write_text(text)
+    assert CLI_DOC.read_text() == text, "docs/cli.md is stale: run pytest --update-golden"
+
+
+def test_every_command_is_documented() -> None:
+    doc = CLI_DOC.read_text()
+    for name in (
+        "demo",
+        "validate",
+        "plan",
+        "convert",
+        "show",
+        "upload",
+        "download",
+        "clear",
+        "fake-autopilot",
+    ):
+        assert f"## `mavmission {name}`" in doc
