@@ -340,3 +340,22 @@ def test_many_garbage_senders_do_not_push_out_the_ground_station() -> None:
             ack, _ = gcs.upload(items)
             assert ack is not None and ack.type == 0
             assert same(fake.stored(), items)
+
+
+def test_signed_fake_heartbeats_are_visible_to_an_unsigned_client() -> None:
+    """The hint a client needs: the vehicle is alive and signs, yet ignores our requests."""
+    key = bytes(range(32))
+    with FakeAutopilot(signing_key=key, timeout_s=TIMEOUT_S) as fake:
+        fake.start()
+        with Gcs(fake.url_for_client, sysid=251) as gcs:
+            # one signed packet from our socket makes the fake send us its heartbeats
+            probe = mavlink2.MAVLink(None, srcSystem=251, srcComponent=190)
+            probe.signing.secret_key = key
+            probe.signing.sign_outgoing = True
+            probe.signing.timestamp = int((time.time() - 1420070400) * 100_000)
+            data = mavlink2.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(probe)
+            gcs.conn.port.sendto(data, ("127.0.0.1", fake.port))
+            hb = gcs.recv(["HEARTBEAT"], 3.0)
+            assert hb is not None and hb.get_header().incompat_flags & 0x01  # signed
+            gcs.mav.mission_request_list_send(1, 1, 0)  # unsigned: dropped, never answered
+            assert gcs.recv(["MISSION_COUNT"], 1.0) is None
