@@ -139,6 +139,13 @@ def _add_fake_autopilot(sub: argparse._SubParsersAction[_Parser]) -> None:
         metavar="N",
         help="refuse items with MAV_CMD N (MAV_MISSION_UNSUPPORTED); repeatable",
     )
+    hooks.add_argument(
+        "--duplicates",
+        choices=["rerequest", "nack", "ignore", "ignore-refresh"],
+        help="answer to a duplicate item: re-request at once (PX4 default), INVALID_SEQUENCE "
+        "(ArduPilot default), ignore (current PX4), ignore and restart the re-request timer "
+        "(MAVSDK's mission_raw_server)",
+    )
     hooks.add_argument("--retry-interval", type=float, metavar="S", help="re-request interval")
     hooks.add_argument("--max-retries", type=int, metavar="N", help="re-requests before giving up")
     p.set_defaults(handler=_cmd_fake_autopilot)
@@ -199,6 +206,7 @@ def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
         unsupported_commands=args.unsupported_command,
         retry_interval_s=args.retry_interval,
         max_retries=args.max_retries,
+        duplicates=args.duplicates,
     )
     try:
         where = fake.start(args.url)

@@ -219,6 +219,7 @@ class FakeAutopilot:
         retry_interval_s: float | None = None,
         max_retries: int | None = None,
         statustext_after_upload: str | None = None,
+        duplicates: str | None = None,
         home: tuple[float, float, float] | None = None,
     ) -> None:
         self.config = VehicleConfig(
@@ -235,6 +236,7 @@ class FakeAutopilot:
             early_ack=early_ack,
             unsupported_commands=frozenset(unsupported_commands),
             statustext_after_upload=statustext_after_upload,
+            duplicates=duplicates,
         )
         if home is not None:
             self.config = dataclasses.replace(self.config, home=home)

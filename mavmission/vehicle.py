@@ -26,6 +26,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from mavmission.items import MissionItem, MissionType
 
 __all__ = [
+    "DUPLICATE_MODES",
     "FLAVOURS",
     "MISSION_RESULTS",
     "Vehicle",
@@ -35,6 +36,7 @@ __all__ = [
 ]
 
 FLAVOURS = ("px4", "ardupilot")
+DUPLICATE_MODES = ("rerequest", "nack", "ignore", "ignore-refresh")
 
 #: MAV_MISSION_RESULT by short name (NO_SPACE, DENIED, ...).
 MISSION_RESULTS: dict[str, int] = {
@@ -101,6 +103,12 @@ class VehicleConfig:
     #: the last request is older than this and than the measured round trip, so that
     #: injected duplicates cannot start an echo of requests and items.
     rerequest_gap_s: float = 0.01
+    #: What a duplicate of an item already stored gets: ``rerequest`` (the expected item is
+    #: requested again at once), ``nack`` (INVALID_SEQUENCE, as ArduPilot), ``ignore``
+    #: (nothing; the re-request timer recovers, as current PX4) or ``ignore-refresh``
+    #: (nothing, and the timer starts again, as MAVSDK's mission_raw_server). None = flavour
+    #: default: ``rerequest`` for PX4, ``nack`` for ArduPilot.
+    duplicates: str | None = None
     home: tuple[float, float, float] = (47.397742, 8.545594, 488.0)
     #: Test hook: after storing the item with this seq, never answer the mission protocol
     #: again (heartbeats go on).
@@ -121,6 +129,16 @@ class VehicleConfig:
             raise ValueError(f"flavour must be one of {FLAVOURS}, got {self.flavour!r}")
         if not 1 <= self.sysid <= 255:
             raise ValueError(f"sysid must be 1..255, got {self.sysid}")
+        if self.duplicates is not None and self.duplicates not in DUPLICATE_MODES:
+            raise ValueError(
+                f"duplicates must be one of {DUPLICATE_MODES}, got {self.duplicates!r}"
+            )
+
+    @property
+    def duplicate_mode(self) -> str:
+        if self.duplicates is not None:
+            return self.duplicates
+        return "rerequest" if self.flavour == "px4" else "nack"
 
     @property
     def mission_capacity(self) -> int:
@@ -390,16 +408,7 @@ class Vehicle:
             ]
         up.retries = 0
         if item.seq != up.expected:
-            out = []
-            if self.is_ardupilot or item.seq > up.expected:
-                out.append(
-                    self._ack(partner, mavlink2.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
-                )
-            gap = max(self.config.rerequest_gap_s, 1.25 * up.srtt)
-            if not self.is_ardupilot and now - up.last_request_at >= gap:
-                self.stats["rerequests"] += 1
-                out.append(self._request(up, now))
-            return out
+            return self._out_of_sequence(up, item, partner, now)
         refusal = self._refuse(item)
         if refusal is not None:
             result, text = refusal
@@ -424,6 +433,24 @@ class Vehicle:
         if up.expected >= up.count or (self.config.early_ack and up.expected >= up.count // 2):
             return self._finish(up, [])
         return [self._request(up, now)]
+
+    def _out_of_sequence(
+        self, up: _Upload, item: MissionItem, partner: Partner, now: float
+    ) -> list[Message]:
+        """An item from the future is always INVALID_SEQUENCE (not fatal); a duplicate is
+        handled as ``config.duplicate_mode`` says."""
+        mode = self.config.duplicate_mode
+        out = []
+        if item.seq > up.expected or mode == "nack":
+            out.append(self._ack(partner, mavlink2.MAV_MISSION_INVALID_SEQUENCE, up.mission_type))
+        if mode == "rerequest":
+            gap = max(self.config.rerequest_gap_s, 1.25 * up.srtt)
+            if now - up.last_request_at >= gap:
+                self.stats["rerequests"] += 1
+                out.append(self._request(up, now))
+        elif mode == "ignore-refresh":  # MAVSDK's server: any item pushes its timer back
+            up.next_retry = now + self.config.interval_s
+        return out
 
     def _refuse(self, item: MissionItem) -> tuple[int, str] | None:
         cfg = self.config

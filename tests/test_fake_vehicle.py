@@ -414,3 +414,27 @@ def test_periodic_streams_mission_current_once_there_is_a_mission() -> None:
     assert kinds(out) == ["HEARTBEAT", "MISSION_CURRENT"] and out[1].total == 3
     ap = Vehicle(VehicleConfig(flavour="ardupilot"))
     assert kinds(ap.periodic()) == ["HEARTBEAT", "MISSION_CURRENT"]  # home is always there
+
+
+@pytest.mark.parametrize("mode", ["ignore", "ignore-refresh"])
+def test_duplicate_modes_that_stay_quiet(mode: str) -> None:
+    """``ignore``: the timer still re-requests; ``ignore-refresh`` (MAVSDK's server): a GCS
+    that keeps resending its last item pushes the re-request back for ever."""
+    v = Vehicle(VehicleConfig(duplicates=mode, retry_interval_s=0.5))
+    items = [waypoint(i) for i in range(3)]
+    v.handle(count(3), 0.0)
+    v.handle(item_msg(items[0]), 0.0)  # the request for 1 is "lost"
+    out: list[Any] = []
+    for k in range(1, 10):
+        assert v.handle(item_msg(items[0]), 0.1 * k) == []
+        out += v.tick(0.1 * k + 0.05)
+    if mode == "ignore":
+        assert requests(out) == [1]  # at 0.55 s, from the timer
+    else:
+        assert requests(out) == []
+    assert requests(v.tick(2.0)) == [1]  # once the resends stop, the timer fires
+
+
+def test_bad_duplicate_mode_is_refused() -> None:
+    with pytest.raises(ValueError, match="duplicates"):
+        VehicleConfig(duplicates="sometimes")
