@@ -59,9 +59,10 @@ def run_cli(
     timeout: float = 60.0,
     cwd: str | os.PathLike[str] | None = None,
     exe: list[str] | None = None,
+    env: dict[str, str] | None = None,
 ) -> subprocess.CompletedProcess[str]:
     """Run the command as a user would; never hangs longer than ``timeout``."""
-    env = {**os.environ, "PYTHONUNBUFFERED": "1", "COLUMNS": "160"}
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "COLUMNS": "160", **(env or {})}
     env.pop("PYTHONPATH", None)
     return subprocess.run(
         [*(exe or mavmission_cmd()), *map(os.fspath, args)],

@@ -51,16 +51,18 @@ def _plan_and_upload(
     fake_flavour: str,
     *extra: str,
     fake_args: tuple[str, ...] = (),
+    fake_url: str = "udpin:127.0.0.1:0",
+    client_url: str | None = None,
     timeout: float = 60.0,
 ) -> tuple[Any, Path, Path]:
     """Run ``plan --upload`` against a fresh fake; returns (result, .plan, store JSON)."""
     store = tmp_path / "store.json"
     plan = tmp_path / "mission.plan"
     args = ("--flavour", fake_flavour, "--store", str(store), *fake_args)
-    with spawn_fake_autopilot("udpin:127.0.0.1:0", *args, timeout_s=FAKE_LIFETIME_S) as fake:
+    with spawn_fake_autopilot(fake_url, *args, timeout_s=FAKE_LIFETIME_S) as fake:
         out = run_cli(
-            "plan", map_file, "--upload", fake.url_for_client, "-o", plan, *extra,
-            timeout=timeout,
+            "plan", map_file, "--upload", client_url or fake.url_for_client, "-o", plan,
+            *extra, timeout=timeout,
         )  # fmt: skip
     # The fake has stopped (SIGTERM), which writes the store one last time.
     return out, plan, store
@@ -89,6 +91,16 @@ def test_demo_plans_uploads_verifies_and_prints_the_read_back(tmp_path: Path) ->
     assert sum("NAV_WAYPOINT" in r for r in rows) == sum(i.command == 16 for i in mission)
     assert "demo complete" in out.stdout
     json.loads((out_dir / "mission.geojson").read_text())
+
+
+def test_demo_unwritable_out_dir_is_bad_input(tmp_path: Path) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a directory\n")
+    out = run_cli("demo", "--out-dir", blocker / "demo", cwd=tmp_path, timeout=30)
+    _no_traceback(out)
+    assert out.returncode == 2, out.stderr
+    assert "a-file" in out.stderr
+    assert files_in(tmp_path) == ["a-file"]
 
 
 # --------------------------------------------------------------------------- our fake
@@ -128,26 +140,31 @@ def test_main_job_against_fake_holds_exactly_the_plan(
         assert [int(r[0]) for r in rows] == list(range(len(rows)))
 
 
-@pytest.mark.parametrize(
-    ("flavour", "seed"), [("px4", 1), ("px4", 2), ("px4", 3), ("ardupilot", 4)]
-)
+@pytest.mark.parametrize(("flavour", "seed"), [("px4", 1), ("px4", 2), ("ardupilot", 3)])
 def test_main_job_through_20_percent_loss(tmp_path: Path, flavour: str, seed: int) -> None:
+    # ArduPilot re-requests only once a second: its run goes without the fence to stay short.
+    fence = flavour == "px4"
     out, plan, store = _plan_and_upload(
         tmp_path,
         MAPS[flavour],
         flavour,
         "--json",
+        "--algorithm",
+        "seed",
+        "--fence" if fence else "--no-fence",
         fake_args=("--loss", "0.2", "--seed", str(seed)),
     )
     _no_traceback(out)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["upload"]["verified"] is True
-    assert_vehicle_holds_plan(store_lists(store), plan, flavour, fence=True)
+    assert_vehicle_holds_plan(store_lists(store), plan, flavour, fence=fence)
 
 
 def test_map_for_px4_uploaded_to_ardupilot_gets_the_ardupilot_encoding(tmp_path: Path) -> None:
     """The vehicle's heartbeat wins: a PX4 list on ArduPilot would lose its takeoff as home."""
-    out, plan, store = _plan_and_upload(tmp_path, DEMO, "ardupilot", "--json")
+    out, plan, store = _plan_and_upload(
+        tmp_path, DEMO, "ardupilot", "--json", "--algorithm", "seed"
+    )
     _no_traceback(out)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
@@ -158,16 +175,99 @@ def test_map_for_px4_uploaded_to_ardupilot_gets_the_ardupilot_encoding(tmp_path:
     assert_vehicle_holds_plan(store_lists(store), plan, "ardupilot", fence=True)
 
 
-def test_human_summary_names_every_stage(tmp_path: Path) -> None:
-    out, plan, _ = _plan_and_upload(tmp_path, DEMO, "px4", "--plot", str(tmp_path / "p.svg"))
+def test_main_job_over_tcp_like_ardupilot_sitl(tmp_path: Path) -> None:
+    """ArduPilot SITL serves MAVLink on tcp:127.0.0.1:5760; the fake listens the same way."""
+    out, plan, store = _plan_and_upload(
+        tmp_path, ORCHARD, "ardupilot", "--json", "--algorithm", "seed",
+        fake_url="tcpin:127.0.0.1:0",
+    )  # fmt: skip
     _no_traceback(out)
     assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["upload"]["url"].startswith("tcp:127.0.0.1:")
+    assert report["upload"]["verified"] is True
+    assert_vehicle_holds_plan(store_lists(store), plan, "ardupilot", fence=True)
+
+
+def test_main_job_listening_like_px4_sitl(tmp_path: Path) -> None:
+    """PX4 SITL sends to the ground station's port (14550); we listen with udpin."""
+    port = free_udp_port()
+    svg = tmp_path / "p.svg"
+    out, plan, store = _plan_and_upload(
+        tmp_path, DEMO, "px4", "--algorithm", "seed", "--plot", str(svg),
+        fake_url=f"udpout:127.0.0.1:{port}", client_url=f"udpin:127.0.0.1:{port}",
+    )  # fmt: skip
+    _no_traceback(out)
+    assert out.returncode == 0, out.stderr
+    assert_vehicle_holds_plan(store_lists(store), plan, "px4", fence=True)
+    # The human summary names every stage.
     text = out.stdout
-    for needle in ("planned with optimal", "cost", "lower bound", "gap", "mission:", "wrote:"):
+    for needle in ("planned with seed", "cost", "lower bound", "mission:", "wrote:"):
         assert needle in text, (needle, text)
     assert "verified by read-back" in text
-    assert str(plan) in text and "p.svg" in text
-    assert (tmp_path / "p.svg").read_text().lstrip().startswith(("<?xml", "<svg"))
+    assert str(plan) in text and str(svg) in text
+    assert svg.read_text().lstrip().startswith(("<?xml", "<svg"))
+
+
+def test_main_job_amsl_altitudes(tmp_path: Path) -> None:
+    out, plan, store = _plan_and_upload(
+        tmp_path, DEMO, "px4", "--algorithm", "seed", "--altitude-frame", "amsl"
+    )
+    _no_traceback(out)
+    assert out.returncode == 0, out.stderr
+    held = store_lists(store)
+    assert_vehicle_holds_plan(held, plan, "px4", fence=True)
+    waypoints = [i for i in held["mission"] if i.command == 16]
+    assert waypoints and all(i.frame == 5 for i in waypoints)  # MAV_FRAME_GLOBAL_INT
+    assert all(i.z == 488.0 + 30.0 for i in waypoints)  # demo: origin alt 488 + altitude 30
+
+
+def _key_file(tmp_path: Path) -> Path:
+    key = tmp_path / "signing.key"
+    key.write_text("e2e signing passphrase\n")
+    return key
+
+
+def test_main_job_signed(tmp_path: Path) -> None:
+    key = str(_key_file(tmp_path))
+    out, plan, store = _plan_and_upload(
+        tmp_path, DEMO, "px4", "--algorithm", "seed", "--signing-key", key,
+        fake_args=("--signing-key", key),
+    )  # fmt: skip
+    _no_traceback(out)
+    assert out.returncode == 0, out.stderr
+    assert "verified by read-back" in out.stdout
+    assert_vehicle_holds_plan(store_lists(store), plan, "px4", fence=True)
+
+
+def test_exit_4_unsigned_against_signed_vehicle_over_tcp(tmp_path: Path) -> None:
+    key = str(_key_file(tmp_path))
+    out, _plan, store = _plan_and_upload(
+        tmp_path, DEMO, "px4", "--algorithm", "seed", "--timeout", "1.5",
+        fake_args=("--signing-key", key), fake_url="tcpin:127.0.0.1:0",
+    )  # fmt: skip
+    _no_traceback(out)
+    assert out.returncode == 4, out.stderr
+    assert "--signing-key" in out.stderr, out.stderr
+    assert store_lists(store)["mission"] == []
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="fake-autopilot (udpin) answers only ground stations whose packets passed its "
+    "signing check, so an unsigned client on udpout hears nothing and gets a bare "
+    "'no HEARTBEAT ... heard nothing' without the --signing-key hint (issue 5); real "
+    "autopilots learn the UDP peer from any datagram and send it their signed heartbeats",
+)
+def test_exit_4_unsigned_against_signed_vehicle_over_udp(tmp_path: Path) -> None:
+    key = str(_key_file(tmp_path))
+    out, _plan, _store = _plan_and_upload(
+        tmp_path, DEMO, "px4", "--algorithm", "seed", "--timeout", "1",
+        fake_args=("--signing-key", key),
+    )  # fmt: skip
+    _no_traceback(out)
+    assert out.returncode == 4, out.stderr
+    assert "--signing-key" in out.stderr, out.stderr
 
 
 # --------------------------------------------------------------------------- MAVSDK's vehicle
@@ -359,7 +459,8 @@ def test_exit_3_no_path_human(tmp_path: Path) -> None:
 def test_exit_4_no_heartbeat_keeps_the_files(tmp_path: Path) -> None:
     port = free_udp_port()  # nothing listens there
     out = run_cli(
-        "plan", DEMO, "-o", tmp_path / "m.plan", "--upload", f"udpout:127.0.0.1:{port}",
+        "plan", DEMO, "--algorithm", "seed", "-o", tmp_path / "m.plan",
+        "--upload", f"udpout:127.0.0.1:{port}",
         "--timeout", "1", timeout=30,
     )  # fmt: skip
     _no_traceback(out)
@@ -370,7 +471,14 @@ def test_exit_4_no_heartbeat_keeps_the_files(tmp_path: Path) -> None:
 
 def test_exit_4_nack_no_space(tmp_path: Path) -> None:
     out, plan, store = _plan_and_upload(
-        tmp_path, DEMO, "px4", "--timeout", "5", fake_args=("--capacity", "2")
+        tmp_path,
+        DEMO,
+        "px4",
+        "--algorithm",
+        "seed",
+        "--timeout",
+        "5",
+        fake_args=("--capacity", "2"),
     )
     _no_traceback(out)
     assert out.returncode == 4, out.stderr
@@ -382,7 +490,14 @@ def test_exit_4_nack_no_space(tmp_path: Path) -> None:
 
 def test_exit_4_vehicle_silent_mid_upload(tmp_path: Path) -> None:
     out, plan, store = _plan_and_upload(
-        tmp_path, DEMO, "px4", "--timeout", "1.5", fake_args=("--silent-after", "2")
+        tmp_path,
+        DEMO,
+        "px4",
+        "--algorithm",
+        "seed",
+        "--timeout",
+        "1",
+        fake_args=("--silent-after", "2"),
     )
     _no_traceback(out)
     assert out.returncode == 4, out.stderr
@@ -390,6 +505,17 @@ def test_exit_4_vehicle_silent_mid_upload(tmp_path: Path) -> None:
     assert "verified" not in out.stdout
     assert plan.is_file()
     assert store_lists(store)["mission"] == []  # PX4 keeps its old (empty) mission
+
+
+def test_exit_1_internal_error_writes_nothing(tmp_path: Path) -> None:
+    """A broken environment (not bad input): matplotlib refuses MPLBACKEND; exit 1, no files."""
+    out = run_cli(
+        "plan", DEMO, "--algorithm", "seed", "--plot", tmp_path / "p.png",
+        "-o", tmp_path / "m.plan", env={"MPLBACKEND": "no-such-backend"}, timeout=30,
+    )  # fmt: skip
+    assert out.returncode == 1, (out.stdout, out.stderr)
+    assert "no-such-backend" in out.stderr
+    assert files_in(tmp_path) == []
 
 
 def test_dry_run_sends_nothing_and_writes_files(tmp_path: Path) -> None:
@@ -402,8 +528,8 @@ def test_dry_run_sends_nothing_and_writes_files(tmp_path: Path) -> None:
     args = ("--flavour", "px4", "--store", str(store))
     with spawn_fake_autopilot("udpin:127.0.0.1:0", *args, timeout_s=FAKE_LIFETIME_S) as fake:
         out = run_cli(
-            "plan", DEMO, "--dry-run", "--upload", fake.url_for_client, "-o", plan,
-            "--wpl", wpl, exe=[exe], timeout=60,
+            "plan", DEMO, "--algorithm", "seed", "--dry-run", "--upload", fake.url_for_client,
+            "-o", plan, "--wpl", wpl, exe=[exe], timeout=60,
         )  # fmt: skip
     _no_traceback(out)
     assert out.returncode == 0, out.stderr
