@@ -488,6 +488,27 @@ def test_exit_4_nack_no_space(tmp_path: Path) -> None:
     assert store_lists(store)["mission"] == []
 
 
+@pytest.mark.parametrize(
+    ("fake_args", "needle"),
+    [
+        (("--nack", "DENIED"), "MAV_MISSION_DENIED"),
+        (("--unsupported-command", "178"), "seq 1"),  # DO_CHANGE_SPEED follows the takeoff
+        (("--early-ack",), "early MISSION_ACK"),
+    ],
+    ids=["denied", "unsupported", "early-ack"],
+)
+def test_exit_4_vehicle_refuses(tmp_path: Path, fake_args: tuple[str, ...], needle: str) -> None:
+    out, _plan, store = _plan_and_upload(
+        tmp_path, DEMO, "px4", "--algorithm", "seed", "--timeout", "3", fake_args=fake_args
+    )
+    _no_traceback(out)
+    assert out.returncode == 4, out.stderr
+    assert needle in out.stderr, out.stderr
+    assert "verified" not in out.stdout
+    if "--early-ack" not in fake_args:  # that vehicle (deliberately broken) keeps a part
+        assert store_lists(store)["mission"] == []
+
+
 def test_exit_4_vehicle_silent_mid_upload(tmp_path: Path) -> None:
     out, plan, store = _plan_and_upload(
         tmp_path,
