@@ -73,8 +73,12 @@ def _plan_and_upload(
 
 def test_demo_plans_uploads_verifies_and_prints_the_read_back(tmp_path: Path) -> None:
     out_dir = tmp_path / "demo out"
-    # Run from an unrelated directory: the demo must find its bundled map by itself.
-    out = run_cli("demo", "--out-dir", out_dir, cwd=tmp_path, timeout=60)
+    # The README's command, through the console script when it is installed, from an
+    # unrelated directory: the demo must find its bundled map by itself.
+    exe = console_script()
+    out = run_cli(
+        "demo", "--out-dir", out_dir, cwd=tmp_path, timeout=60, exe=[exe] if exe else None
+    )
     _no_traceback(out)
     assert out.returncode == 0, out.stderr
     for name in ("mission.plan", "mission.waypoints", "mission.geojson", "plan.png"):
