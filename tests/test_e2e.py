@@ -232,15 +232,17 @@ def _key_file(tmp_path: Path) -> Path:
     return key
 
 
-def test_main_job_signed(tmp_path: Path) -> None:
+def test_main_job_signed_to_a_chosen_system(tmp_path: Path) -> None:
     key = str(_key_file(tmp_path))
     out, plan, store = _plan_and_upload(
-        tmp_path, DEMO, "px4", "--algorithm", "seed", "--signing-key", key,
-        fake_args=("--signing-key", key),
+        tmp_path, DEMO, "px4", "--json", "--algorithm", "seed", "--signing-key", key,
+        "--target-system", "7", fake_args=("--signing-key", key, "--sysid", "7"),
     )  # fmt: skip
     _no_traceback(out)
     assert out.returncode == 0, out.stderr
-    assert "verified by read-back" in out.stdout
+    upload = json.loads(out.stdout)["upload"]
+    assert upload["verified"] is True
+    assert upload["target_system"] == 7
     assert_vehicle_holds_plan(store_lists(store), plan, "px4", fence=True)
 
 
@@ -471,6 +473,17 @@ def test_exit_4_no_heartbeat_keeps_the_files(tmp_path: Path) -> None:
     assert out.returncode == 4, out.stderr
     assert "HEARTBEAT" in out.stderr and str(port) in out.stderr
     assert (tmp_path / "m.plan").is_file()  # a link failure never costs the files
+
+
+def test_exit_4_wrong_target_system_says_what_was_heard(tmp_path: Path) -> None:
+    out, _plan, store = _plan_and_upload(
+        tmp_path, DEMO, "px4", "--algorithm", "seed", "--target-system", "5", "--timeout", "1",
+        fake_args=("--sysid", "7"),
+    )  # fmt: skip
+    _no_traceback(out)
+    assert out.returncode == 4, out.stderr
+    assert "system id 5" in out.stderr and "HEARTBEAT from system 7" in out.stderr, out.stderr
+    assert store_lists(store)["mission"] == []
 
 
 def test_exit_4_nack_no_space(tmp_path: Path) -> None:
