@@ -335,8 +335,7 @@ def test_main_job_against_mavsdk_mission_raw_server(
     ]  # fmt: skip
     mission, _ = plan_lists(plan)
     expected = mission
-    if report["upload"]["firmware"] == "ardupilot":  # not expected from MAVSDK, but be exact
-        got = got[1:]
+    assert report["upload"]["firmware"] == "px4"  # MAVSDK's heartbeat: no home at seq 0
     assert got and got[0].command == CMD_TAKEOFF
     assert_same_items(expected, got, what="MAVSDK mission_raw_server")
 
@@ -395,7 +394,8 @@ def _outputs(tmp_path: Path) -> list[str]:
 
 EXIT_2_CASES: dict[str, tuple[list[str], str]] = {
     # name: (arguments after "plan", text the error must contain); {map}/{bad}/{tmp} filled in
-    "bad-map": (["{bad}"], "radius"),
+    "bad-map": (["{bad}"], "bad.yaml: obstacles[1].radius: expected a radius > 0 metres (got -18)"),
+    "not-yaml": (["{notyaml}"], "notyaml.yaml:3: not valid YAML"),
     "missing-map": (["{tmp}/nope.yaml"], "nope.yaml"),
     "bad-option-value": (["{map}", "--turn-cost", "-1"], "--turn-cost"),
     "unknown-option": (["{map}", "--frobnicate"], "--frobnicate"),
@@ -415,14 +415,22 @@ EXIT_2_CASES: dict[str, tuple[list[str], str]] = {
 def test_exit_2_bad_input_clear_error_and_nothing_written(tmp_path: Path, case: str) -> None:
     args, needle = EXIT_2_CASES[case]
     (tmp_path / "afile").write_text("a file, not a directory\n")
-    fill = {"{map}": str(DEMO), "{bad}": str(_bad_map(tmp_path)), "{tmp}": str(tmp_path)}
+    notyaml = tmp_path / "notyaml.yaml"
+    notyaml.write_text("version: 1\nname: [unclosed\n")
+    fill = {
+        "{map}": str(DEMO),
+        "{bad}": str(_bad_map(tmp_path)),
+        "{notyaml}": str(notyaml),
+        "{tmp}": str(tmp_path),
+    }
     argv = []
     for a in args:
         for k, v in fill.items():
             a = a.replace(k, v)
         argv.append(a)
     before = files_in(tmp_path)
-    extra = _outputs(tmp_path) if case in ("bad-map", "bad-url", "missing-signing-key") else []
+    with_outputs = ("bad-map", "not-yaml", "bad-url", "missing-signing-key")
+    extra = _outputs(tmp_path) if case in with_outputs else []
     out = run_cli("plan", *argv, *extra, timeout=30)
     _no_traceback(out)
     assert out.returncode == 2, (out.stdout, out.stderr)
