@@ -27,6 +27,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.spatial import cKDTree
 
 from mavmission.problem import Problem
 
@@ -110,7 +114,6 @@ def _crossings(
 
 def enclosure_2d(problem: Problem) -> Enclosure | None:
     """Prove that start and goal are separated by overlapping discs (and bounds), or None."""
-    from scipy.spatial import cKDTree
 
     c = np.asarray(problem.centers, float).reshape(-1, 2)
     r = np.asarray(problem.radii, float).reshape(-1)
@@ -205,8 +208,6 @@ def _odd_cycle(n: int, edges: np.ndarray, parity: np.ndarray) -> list[int] | Non
     Breadth-first spanning forest with parity potentials (scipy); an edge whose endpoints'
     potentials disagree with its own parity closes an odd cycle with the tree paths.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import breadth_first_order, connected_components
 
     if not len(edges):
         return None
@@ -498,7 +499,6 @@ def length_bound_2d(problem: Problem, deadline: float, work: int = 10**9) -> Len
             straight, True, points=[(float(s[0]), float(s[1])), (float(g[0]), float(g[1]))]
         )
     best = LengthBound(straight, False, discs=len(subset))
-    from scipy.spatial import cKDTree
 
     tree = cKDTree(c_all)
     rmax = float(r_all.max())
@@ -560,8 +560,6 @@ def _overlap_components(
     c: np.ndarray, r: np.ndarray, tree: object, rmax: float
 ) -> tuple[np.ndarray, list[np.ndarray]]:
     """Connected components of the overlap graph of the discs."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
 
     n = len(r)
     pairs = tree.query_pairs(2.0 * rmax, output_type="ndarray")  # type: ignore[attr-defined]
@@ -790,9 +788,6 @@ def enclosure_3d(problem: Problem) -> Enclosure | None:
     First locally: for the chain of overlapping balls around start or goal, a fine voxel
     grid over just that chain's extent; then globally over the workspace (coarser).
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
 
     c = np.asarray(problem.centers, float).reshape(-1, 3)
     r = np.asarray(problem.radii, float).reshape(-1)
@@ -840,7 +835,6 @@ def _voxel_enclosure(
     corners strictly inside, balls being convex), so every free path visits a chain of
     unblocked, corner-adjacent cells: different components prove that no path exists.
     """
-    from scipy import ndimage
 
     c = np.asarray(problem.centers, float).reshape(-1, 3)
     r = np.asarray(problem.radii, float).reshape(-1) - LB_SLACK_M

@@ -41,7 +41,7 @@ from mavmission.problem import PlanResult, PlanStatus, Point, Problem
 from mavmission.spatial import Obstacles
 
 #: Work cap of the lower-bound computation (circle builds x relaxation size).
-LB_WORK = 12_000
+LB_WORK = 6_000
 Done = Callable[..., PlanResult]
 Vec = np.ndarray[Any, Any]
 
@@ -249,6 +249,53 @@ def _polish(
     return best, best_cost
 
 
+def _geodesic_fields(obs: Obstacles, grid: tuple[Vec, float, Vec], roots: list[Vec]) -> list[Vec]:
+    """Grid-geodesic distance (8-connected free cells) from each root to every cell.
+
+    A heuristic only (it ignores gaps narrower than a cell and is scaled down to undercut
+    Euclidean-like distances): it tells the beam that a pocket is a dead end.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+    from scipy.spatial import cKDTree
+
+    lo, cs, shape = grid
+    nx, ny = int(shape[0]), int(shape[1])
+    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    centers = np.stack([lo[0] + (ix.ravel() + 0.5) * cs, lo[1] + (iy.ravel() + 0.5) * cs], axis=1)
+    free = obs.in_box_many(centers)
+    if obs.n:
+        pairs = cKDTree(centers).sparse_distance_matrix(
+            cKDTree(obs.c), obs.rmax, output_type="coo_matrix"
+        )
+        inside = pairs.data < obs.r[pairs.col]
+        free[pairs.row[inside]] = False
+    ids = np.arange(nx * ny).reshape(nx, ny)
+    rows, cols, wts = [], [], []
+    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        a = ids[max(0, -dx) : nx - max(0, dx), max(0, -dy) : ny - max(0, dy)]
+        b = ids[max(0, -dx) + dx : nx - max(0, dx) + dx, max(0, -dy) + dy : ny - max(0, dy) + dy]
+        ok = free[a.ravel()] & free[b.ravel()]
+        rows.append(a.ravel()[ok])
+        cols.append(b.ravel()[ok])
+        wts.append(np.full(int(ok.sum()), cs * math.hypot(dx, dy)))
+    r_ = np.concatenate(rows)
+    c_ = np.concatenate(cols)
+    w_ = np.concatenate(wts)
+    graph = coo_matrix((w_, (r_, c_)), shape=(nx * ny, nx * ny)).tocsr()
+    out = []
+    for root in roots:
+        cell = np.clip(((root - lo) / cs).astype(int), 0, shape - 1)
+        src = int(cell[0] * ny + cell[1])
+        dist = dijkstra(graph, directed=False, indices=src)
+        if not free[src]:
+            dist = np.full(nx * ny, np.inf)
+        out.append(
+            np.asarray(np.where(np.isfinite(dist), 0.9 * np.maximum(0.0, dist - 2 * cs), np.inf))
+        )
+    return out
+
+
 class _Tree:
     """One side of the bidirectional fan search (rooted at start or at goal)."""
 
@@ -276,6 +323,9 @@ class _Tree:
         self.best_g[c0] = 0.0
         self.best_node[c0] = 0
         self.level = 0
+        self.pending: tuple[Vec, Vec, Vec, Vec] | None = None
+        #: Grid-geodesic distance to the other root per cell (heuristic), if computed.
+        self.geo: Vec | None = None
         kg = 4096
         self.kg = kg
         _, self.ofree = obs.fan(other, kg)
@@ -297,6 +347,43 @@ class _Tree:
             out.append(self.pts[node])
             node = self.parent[node]
         return out[::-1]
+
+    def select(self, other: _Tree | None) -> None:
+        """Choose the beam among the last level's new cells, using the other tree's costs."""
+        if self.pending is None:
+            return
+        new_nodes, P, G, cid = self.pending
+        self.pending = None
+        tc, beam = self.tc, self.params.beam
+        # Estimated cost to go: the other tree's cost where it has been; elsewhere the
+        # distance plus one turn per level the other tree has expanded without reaching it.
+        base = np.hypot(*(self.other - P).T)
+        if self.geo is not None:
+            geo = self.geo[cid]
+            base = np.where(np.isfinite(geo), np.maximum(base, geo), base)
+        h = base + tc + tc * ~self.sees_other_approx(P)
+        if other is not None:
+            og = other.best_g[cid]
+            met = np.isfinite(og)
+            unmet = base + tc * (1 + max(1, other.level))
+            h = np.where(met, np.maximum(og + tc, h - tc), np.maximum(h, unmet))
+        f = G + h
+        order_f = np.argsort(f, kind="stable")
+        pick = list(order_f[: beam // 2])
+        cells = np.stack(np.divmod(cid[order_f], self.shape[1]), axis=1)
+        coarse = (cells[:, 0] // 4) * (self.shape[1] // 4 + 1) + cells[:, 1] // 4
+        _, first_idx = np.unique(coarse, return_index=True)
+        chosen = {int(x) for x in pick}
+        for x in order_f[np.sort(first_idx)]:
+            if len(chosen) >= beam:
+                break
+            chosen.add(int(x))
+        for x in order_f:
+            if len(chosen) >= beam:
+                break
+            chosen.add(int(x))
+        chosen_l = sorted(chosen, key=lambda x: float(f[x]))
+        self.anchors = new_nodes[chosen_l]
 
     def closing(self) -> list[tuple[float, int]]:
         """Anchors that see the other root exactly: (total cost, node)."""
@@ -387,36 +474,17 @@ class _Tree:
         new_nodes = base + np.arange(len(P))
         self.best_g[cid] = G
         self.best_node[cid] = new_nodes
-        # Estimated cost to go: the other tree's cost in this cell when it has been there.
-        h = np.hypot(*(self.other - P).T) + tc
-        h = h + tc * ~self.sees_other_approx(P)
         joins: list[tuple[float, int, int]] = []
         if other is not None:
             og = other.best_g[cid]
-            met = np.isfinite(og)
-            h = np.where(met, np.maximum(og + tc, h - tc), h)
-            for k in np.nonzero(met)[0]:
+            for k in np.nonzero(np.isfinite(og))[0]:
                 joins.append(
                     (float(G[k] + og[k] + tc), int(new_nodes[k]), int(other.best_node[cid[k]]))
                 )
-        f = G + h
-        order_f = np.argsort(f, kind="stable")
-        beam = params.beam
-        pick = list(order_f[: beam // 2])
-        cells = np.stack(np.divmod(cid[order_f], self.shape[1]), axis=1)
-        coarse = (cells[:, 0] // 4) * (self.shape[1] // 4 + 1) + cells[:, 1] // 4
-        _, first_idx = np.unique(coarse, return_index=True)
-        chosen = {int(x) for x in pick}
-        for x in order_f[np.sort(first_idx)]:
-            if len(chosen) >= beam:
-                break
-            chosen.add(int(x))
-        for x in order_f:
-            if len(chosen) >= beam:
-                break
-            chosen.add(int(x))
-        chosen_l = sorted(chosen, key=lambda x: float(f[x]))
-        self.anchors = new_nodes[chosen_l]
+        # The next anchors are chosen at the start of the next level, when the other tree
+        # knows more about the cost to go.
+        self.pending = (new_nodes, P, G, cid)
+        self.anchors = new_nodes
         return joins
 
 
@@ -438,6 +506,7 @@ def fan_search(
     grid = (lo, cs, shape)
     fwd = _Tree(obs, start, goal, tc, params, grid, max_turn)
     rev = _Tree(obs, goal, start, tc, params, grid, max_turn)
+    fwd.geo, rev.geo = _geodesic_fields(obs, grid, [goal, start])
     found: list[tuple[float, str, int, int]] = []
     ub = math.inf
     for _level in range(params.levels):
@@ -445,6 +514,7 @@ def fan_search(
         for me, other, tag in ((fwd, rev, "f"), (rev, fwd, "r")):
             if time.monotonic() > deadline or not len(me.anchors):
                 continue
+            me.select(other)
             for total, a in me.closing():
                 found.append((total, tag, a, -1))
                 ub = min(ub, total)
