@@ -162,6 +162,8 @@ def _in_workspace(problem: Problem, p: np.ndarray) -> bool:
 
 
 def _default_params(n: int, dim: int) -> SearchParams:
+    if n <= 100:
+        return SearchParams(rays=720, beam=200, levels=16)
     if n <= 1500:
         return SearchParams(rays=360, beam=100, levels=16)
     return SearchParams(rays=360, beam=60, levels=18)
@@ -442,6 +444,8 @@ class _Tree:
         tj = cs * (offs + 1.0)
         mj = np.maximum(1, 2 ** np.floor(np.log2(np.maximum(1.0, cs / (2 * tj * self.dtheta)))))
         keep_s = last | (np.mod(flat % params.rays, mj.astype(np.int64)) == 0)
+        # Far along a ray, every second / fourth sample is enough.
+        keep_s &= last | (offs < 24) | ((offs % 2 == 0) & (offs < 48)) | (offs % 4 == 0)
         flat, offs, last = flat[keep_s], offs[keep_s], last[keep_s]
         uflat = usable.reshape(-1)[flat]
         t = np.minimum(np.where(last, uflat, (offs + 1) * cs), uflat)
