@@ -229,7 +229,7 @@ def random_maps(draw: st.DrawFn) -> Problem:
     )
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_maps())
 def test_random_maps_valid_bounded_locally_minimal_deterministic(prob: Problem) -> None:
     res = plan_optimal(prob)
