@@ -163,7 +163,7 @@ def _in_workspace(problem: Problem, p: np.ndarray) -> bool:
 
 def _default_params(n: int, dim: int) -> SearchParams:
     if n <= 100:
-        return SearchParams(rays=720, beam=200, levels=16)
+        return SearchParams(rays=360, beam=200, levels=16)
     if n <= 1500:
         return SearchParams(rays=360, beam=100, levels=16)
     return SearchParams(rays=360, beam=60, levels=18)
@@ -350,7 +350,7 @@ class _Tree:
             node = self.parent[node]
         return out[::-1]
 
-    def select(self, other: _Tree | None) -> None:
+    def select(self, other: _Tree | None, ub: float = math.inf) -> None:
         """Choose the beam among the last level's new cells, using the other tree's costs."""
         if self.pending is None:
             return
@@ -370,7 +370,12 @@ class _Tree:
             unmet = base + tc * (1 + max(1, other.level))
             h = np.where(met, np.maximum(og + tc, h - tc), np.maximum(h, unmet))
         f = G + h
+        # Cells that cannot beat the best path (distance or geodesic + one turn) are dropped.
         order_f = np.argsort(f, kind="stable")
+        order_f = order_f[(G + base + tc)[order_f] < ub - 1e-9]
+        if not len(order_f):
+            self.anchors = np.zeros(0, int)
+            return
         pick = list(order_f[: beam // 2])
         cells = np.stack(np.divmod(cid[order_f], self.shape[1]), axis=1)
         coarse = (cells[:, 0] // 4) * (self.shape[1] // 4 + 1) + cells[:, 1] // 4
@@ -518,7 +523,9 @@ def fan_search(
         for me, other, tag in ((fwd, rev, "f"), (rev, fwd, "r")):
             if time.monotonic() > deadline or not len(me.anchors):
                 continue
-            me.select(other)
+            me.select(other, ub)
+            if not len(me.anchors):
+                continue
             for total, a in me.closing():
                 found.append((total, tag, a, -1))
                 ub = min(ub, total)
