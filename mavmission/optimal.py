@@ -166,7 +166,7 @@ def _default_params(n: int, dim: int) -> SearchParams:
         return SearchParams(rays=360, beam=200, levels=16)
     if n <= 1500:
         return SearchParams(rays=360, beam=100, levels=16)
-    return SearchParams(rays=360, beam=60, levels=18)
+    return SearchParams(rays=360, beam=80, levels=18)
 
 
 # =============================================================================== 2D
