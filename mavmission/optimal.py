@@ -248,6 +248,11 @@ def _polish(
         c = _cost(ref, tc)
         if c < best_cost - 1e-9:
             best, best_cost = ref, c
+    if best is not None and len(best) > 2:
+        # Final high-precision pass on the winner (cheap: few vertices).
+        fine = refine_path(best, obs, tc, max_turn, deadline, rounds=2, min_step=1e-7)
+        if obs.path_free(fine) and _turn_ok(fine, max_turn) and _cost(fine, tc) < best_cost:
+            best, best_cost = fine, _cost(fine, tc)
     return best, best_cost
 
 
@@ -570,6 +575,7 @@ def refine_path(
     max_turn: float | None,
     deadline: float,
     rounds: int = 6,
+    min_step: float = 3e-4,
 ) -> list[np.ndarray]:
     """Drop, merge and move vertices while every segment stays free (and turns allowed)."""
     pts = [np.asarray(p, float).copy() for p in path]
@@ -592,7 +598,7 @@ def refine_path(
         pts = _merge_vertices(pts, obs, tc, max_turn)
         step = scale
         dirs_arr = np.array(base_dirs)
-        while step > 3e-4 * scale and time.monotonic() <= deadline:
+        while step > min_step * scale and time.monotonic() <= deadline:
             moved = False
             for i in range(1, len(pts) - 1):
                 a, v, b = pts[i - 1], pts[i], pts[i + 1]
