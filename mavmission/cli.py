@@ -261,8 +261,10 @@ class _ProgressView:
         if self._bar is not None:
             self._bar.update(self._task, completed=done, total=max(total, 1))
             return
+        if total == 0:
+            return  # the count is not known yet
         # Plain lines for logs: quarters of long transfers, and every finished phase.
-        quarter = 4 if total == 0 else (4 * done) // total
+        quarter = (4 * done) // total
         if quarter != self._last_mark and (quarter == 4 or total >= 100):
             self._last_mark = quarter
             sys.stderr.write(f"mavmission: {phase}: {done}/{total}\n")

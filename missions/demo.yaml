@@ -1,5 +1,6 @@
 # A small campus around the PX4 SITL default origin: fly from the sports field to the library
-# roof while keeping clear of the water tower, two tree groups and the chapel spire.
+# roof (landing there) while keeping clear of the water tower, two tree groups, a crane,
+# the chapel spire and an antenna mast.
 version: 1
 name: campus-demo
 origin: {lat: 47.397742, lon: 8.545594, alt: 488.0}
@@ -17,4 +18,4 @@ obstacles:
   - {center: [260, 90], radius: 15, name: crane}
   - {center: [360, 240], radius: 12, name: antenna mast}
 planner: {algorithm: optimal, turn_cost: 10}
-mission: {takeoff_altitude: 20, speed: 8, acceptance_radius: 2, end: rtl}
+mission: {takeoff_altitude: 20, speed: 8, acceptance_radius: 2, end: land}
