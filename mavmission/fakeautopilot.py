@@ -547,6 +547,12 @@ class FakeAutopilot:
         rejected = parser.signing.reject_count + parser.signing.badsig_count - rejected_before
         self.stats["unsigned_dropped"] += rejected
         now = time.monotonic()
+        if rejected and not peer.valid:
+            # Like a real autopilot, learn the UDP peer from any well-formed MAVLink packet,
+            # signed or not: its (signed) heartbeats then tell an unsigned ground station
+            # that a key is needed, instead of leaving it to time out in silence.
+            peer.valid = True
+            self._next_heartbeat = now
         for msg in messages:
             kind = msg.get_type()
             if kind in ("BAD_DATA", "UNKNOWN") or kind.startswith("UNKNOWN"):

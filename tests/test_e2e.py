@@ -258,13 +258,6 @@ def test_exit_4_unsigned_against_signed_vehicle_over_tcp(tmp_path: Path) -> None
     assert store_lists(store)["mission"] == []
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="fake-autopilot (udpin) answers only ground stations whose packets passed its "
-    "signing check, so an unsigned client on udpout hears nothing and gets a bare "
-    "'no HEARTBEAT ... heard nothing' without the --signing-key hint (issue 5); real "
-    "autopilots learn the UDP peer from any datagram and send it their signed heartbeats",
-)
 def test_exit_4_unsigned_against_signed_vehicle_over_udp(tmp_path: Path) -> None:
     key = str(_key_file(tmp_path))
     out, _plan, _store = _plan_and_upload(

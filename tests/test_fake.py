@@ -192,7 +192,11 @@ def test_signing_drops_unsigned_and_accepts_signed() -> None:
         fake.start()
         with Gcs(fake.url_for_client) as unsigned:
             unsigned.mav.mission_request_list_send(1, 1, 0)
-            assert unsigned.recv(["MISSION_COUNT", "HEARTBEAT"], 1.0) is None
+            # It learns the peer (so the GCS can tell a key is needed) but answers nothing:
+            # only signed heartbeats come back.
+            beat = unsigned.recv(["HEARTBEAT"], 3.0)
+            assert beat is not None and beat.get_header().incompat_flags & 1  # signed
+            assert unsigned.recv(["MISSION_COUNT"], 1.0) is None
             fake.wait_for(lambda f: f.stats["unsigned_dropped"] > 0, 2.0)
             assert fake.stats["unsigned_dropped"] >= 1 and fake.stats["packets_in"] == 0
         with Gcs(fake.url_for_client, signing_key=key) as signed:
