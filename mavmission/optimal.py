@@ -642,6 +642,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def _drop_vertices(
     pts: list[np.ndarray], obs: Obstacles, max_turn: float | None
 ) -> list[np.ndarray]:
+    """Remove vertices whose neighbours see each other, the biggest saving first."""
     changed = True
     while changed and len(pts) > 2:
         changed = False
@@ -652,8 +653,6 @@ def _drop_vertices(
                 + np.linalg.norm(pts[i + 1] - pts[i])
                 - np.linalg.norm(pts[i + 1] - pts[i - 1])
             )
-            if gain < best_gain - 1e9:
-                continue
             if obs.segment_free(pts[i - 1], pts[i + 1]):
                 trial = pts[:i] + pts[i + 1 :]
                 if _turn_ok(trial, max_turn, range(i - 1, i + 1)) and (

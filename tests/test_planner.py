@@ -148,3 +148,24 @@ def test_cli_bad_inputs_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str
         main(["plan", str(path), "--turn-cost", "-1"])
     assert exc.value.code == 2
     assert not (tmp_path / "out.pdf").exists()
+
+
+def test_cli_tiny_time_limit_never_hangs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    rng = np.random.default_rng(7)
+    lines = ["start: [2.0, 2.0]", "goal: [98.0, 98.0]", "obstacles:"]
+    for x, y in rng.uniform(5, 95, size=(1500, 2)):
+        lines.append(f"  - {{center: [{x:.4f}, {y:.4f}], radius: 0.6}}")
+    path = write_map(tmp_path, "\n".join(lines) + "\n")
+    import time
+
+    t = time.monotonic()
+    code = main(["plan", str(path), "--json", "--time-limit", "0.05"])
+    assert time.monotonic() - t < 20.0
+    out = json.loads(capsys.readouterr().out)
+    if code == 0:
+        assert out["cost"] >= out["lower_bound"]
+    else:
+        assert code == 3 and out["error"] == "no_path"
+        assert "time limit" in out["reason"] or "enclosed" in out["reason"]
