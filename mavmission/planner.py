@@ -28,12 +28,8 @@ def plan(problem: Problem, algorithm: str = "optimal") -> PlanResult:
 
         result = plan_optimal(problem)
     elif algorithm == "seed":
-        try:
-            from mavmission.seed import plan_seed  # type: ignore[import-not-found,unused-ignore]
-        except ImportError:
-            raise InputError(
-                "algorithm 'seed' is not available in this installation (mavmission.seed missing)"
-            ) from None
+        from mavmission.seed import plan_seed
+
         result = plan_seed(problem)
     else:
         raise InputError(

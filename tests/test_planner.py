@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
 import subprocess
 import sys
@@ -68,10 +67,10 @@ def test_unknown_algorithm_is_input_error() -> None:
         plan(problem_one_disc(), "astar")
 
 
-@pytest.mark.skipif(importlib.util.find_spec("mavmission.seed") is not None, reason="seed exists")
-def test_missing_seed_module_is_a_clear_input_error() -> None:
-    with pytest.raises(InputError, match="seed"):
-        plan(problem_one_disc(), "seed")
+def test_seed_dispatch_gives_a_checked_thesis_path() -> None:
+    res = plan(problem_one_disc(), "seed")
+    assert res.found and res.algorithm == "seed"
+    assert res.cost >= res.lower_bound
 
 
 def test_invalid_path_is_never_returned() -> None:
