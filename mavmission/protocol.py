@@ -18,6 +18,7 @@ rather than failing: the caller downloads and compares before deciding.
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from enum import Enum
@@ -159,13 +160,14 @@ class Timing:
     ArduPilot's 1 s re-request interval and its 8 s upload timeout's spirit (PROTOCOL §2).
     The retransmission timeout starts at ``rto_initial_s`` and then follows the measured
     round trip (srtt + 4·rttvar, as TCP does), kept within ``[rto_min_s, rto_max_s]`` and
-    doubled after each unanswered resend. ``final_ack_s`` bounds the wait for the final
+    doubled (at most to 4x) after each unanswered resend, as long as no answer to a single
+    transmission has been timed (Karn's algorithm). ``final_ack_s`` bounds the wait for the final
     MISSION_ACK before the caller falls back to download-and-compare.
     """
 
     silence_s: float = 10.0
     rto_initial_s: float = 0.5
-    rto_min_s: float = 0.02
+    rto_min_s: float = 0.005
     rto_max_s: float = 1.5
     final_ack_s: float = 1.5
 
@@ -181,13 +183,22 @@ class Timing:
 
 
 class _Rto:
-    """Retransmission timer with Jacobson/Karels smoothing and exponential backoff."""
+    """Retransmission timer: smoothed RTT, capped by the recent minimum, with backoff.
+
+    srtt + 4·rttvar alone (TCP's rule) is inflated by every late, reordered answer; the
+    cap ``3·min_rtt + rto_min_s`` over the last 16 samples keeps resends prompt on a
+    jittery but fast link. A spurious resend costs one duplicate that every vehicle
+    tolerates, a missed one costs a whole timeout.
+    """
+
+    WINDOW = 16
 
     def __init__(self, timing: Timing) -> None:
         self.timing = timing
         self.srtt: float | None = None
         self.rttvar = 0.0
         self.backoff = 1
+        self._recent: deque[float] = deque(maxlen=self.WINDOW)
 
     def sample(self, rtt: float) -> None:
         if self.srtt is None:
@@ -195,19 +206,24 @@ class _Rto:
         else:
             self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt)
             self.srtt = 0.875 * self.srtt + 0.125 * rtt
+        self._recent.append(rtt)
         self.backoff = 1
 
     @property
     def value(self) -> float:
         t = self.timing
-        base = t.rto_initial_s if self.srtt is None else self.srtt + 4 * self.rttvar
+        if self.srtt is None:
+            base = t.rto_initial_s
+        else:
+            base = min(self.srtt + 4 * self.rttvar, 3 * min(self._recent) + t.rto_min_s)
         return min(t.rto_max_s, max(t.rto_min_s, base) * self.backoff)
 
     def timed_out(self) -> None:
-        self.backoff = min(self.backoff * 2, 64)
+        # Capped low: on a lossy link most timeouts are losses, not congestion, and with
+        # 50 % round-trip loss an uncapped doubling makes the expected wait per item diverge.
+        self.backoff = min(self.backoff * 2, self.MAX_BACKOFF)
 
-    def progressed(self) -> None:
-        self.backoff = 1
+    MAX_BACKOFF = 2
 
 
 # --------------------------------------------------------------------------- words
@@ -387,8 +403,9 @@ class Operation:
     def _progressed(self) -> None:
         now = self.clock()
         if self._sent_at is not None:
+            # Karn: only answers to a single transmission are timed; until one arrives the
+            # backed-off timeout stays, so a slow vehicle is not flooded with resends.
             self._rto.sample(now - self._sent_at)
-        self._rto.progressed()
         self._last_progress = now
 
     def _fail(self, error: LinkError) -> list[Message]:
