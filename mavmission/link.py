@@ -519,11 +519,16 @@ class Connection:
     # -- running operations
 
     def run(
-        self, op: Operation, *, phase: str = "", progress: ProgressCallback | None = None
+        self,
+        op: Operation,
+        *,
+        phase: str = "",
+        progress: ProgressCallback | None = None,
+        started: bool = False,
     ) -> None:
         """Drive one operation to its end; raise its error (with a signing hint if apt)."""
         first_text = len(self.statustext)
-        for out in op.start():
+        for out in [] if started else op.start():
             self.send(out)
         shown = (-1, -1)
         while not op.finished:
@@ -664,6 +669,44 @@ def _download_list(
     return op.items
 
 
+def _read_back(
+    conn: Connection,
+    op: UploadOp,
+    timing: Timing | None,
+    progress: ProgressCallback | None,
+    phase: str,
+) -> list[MissionItem]:
+    """Download the list just uploaded; after a missing final ACK this decides success.
+
+    A DENIED read-back after ACK_MISSING means the vehicle is still receiving (its last
+    request was lost): go back to answering it, a few times, before giving up.
+    """
+    name = type_name(op.mission_type)
+    for _ in range(_RESUMES):
+        try:
+            return _download_list(conn, op.mission_type, timing, progress, phase)
+        except MissionRejected as exc:
+            if op.state is not OpState.ACK_MISSING or exc.result != "MAV_MISSION_DENIED":
+                raise
+            op.resume()
+            conn.run(op, phase=f"upload {name}", progress=progress, started=True)
+        except LinkError as exc:
+            if op.state is OpState.ACK_MISSING:
+                raise TransferTimeout(
+                    f"upload of the {name} list: all {op.count} items were sent but the "
+                    f"final MISSION_ACK never came, and reading the list back failed "
+                    f"({exc}); the upload is NOT confirmed"
+                ) from exc
+            raise
+    raise TransferTimeout(
+        f"upload of the {name} list: the vehicle neither acknowledged the last item nor "
+        "allowed a read-back; the upload is NOT confirmed"
+    )
+
+
+_RESUMES = 5
+
+
 def upload_mission(
     conn: Connection,
     mission: Mission,
@@ -697,16 +740,8 @@ def upload_mission(
         ack_lost = op.state is OpState.ACK_MISSING
         verified = False
         if verify or ack_lost:
-            try:
-                got = _download_list(conn, mission_type, timing, progress, f"verify {name}")
-            except LinkError as exc:
-                if ack_lost:
-                    raise TransferTimeout(
-                        f"upload of the {name} list: all {op.count} items were sent but the "
-                        f"final MISSION_ACK never came, and reading the list back failed "
-                        f"({exc}); the upload is NOT confirmed"
-                    ) from exc
-                raise
+            got = _read_back(conn, op, timing, progress, f"verify {name}")
+            ack_lost = op.state is OpState.ACK_MISSING
             diff = compare_lists(
                 op.items, got, home_at_zero=home_at_zero and mission_type == MissionType.MISSION
             )

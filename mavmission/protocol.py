@@ -427,6 +427,7 @@ class UploadOp(Operation):
     """Upload one list (mission, fence or rally); the vehicle drives the transfer."""
 
     operation = "upload"
+    WINDOW = 4
 
     def __init__(
         self,
@@ -457,6 +458,15 @@ class UploadOp(Operation):
         self.invalid_sequence_acks = 0
         self.legacy_requests = 0
         self._all_sent_at: float | None = None
+        #: The item the vehicle is believed to wait for: resent on timeouts.
+        self._awaited = 0
+        self._speculated_after = -1
+        #: Items resent per timeout: 1, or WINDOW once the vehicle has NACKed with
+        #: INVALID_SEQUENCE (ArduPilot-like: it takes the next in-order items of a burst
+        #: instead of re-requesting, so a burst survives a lost request).
+        self._window = 1
+        self._last_item_sent = -1
+        self._sent_last = False
 
     @property
     def last_acknowledged(self) -> int:
@@ -512,19 +522,46 @@ class UploadOp(Operation):
             first = True
         else:
             first = False  # duplicate or reordered request: answer it, learn no RTT
-        if msg.seq == self.count - 1:
-            # Restarted on every request for the last item: the vehicle does not have it yet.
-            self._all_sent_at = self.clock()
+        if msg.seq >= self.highest_requested:
+            self._awaited = msg.seq
         self._sent(first=first)
-        return [Item(self.items[msg.seq])]
+        return self._send_item(msg.seq, restart_final=True)
+
+    def _send_item(self, seq: int, *, restart_final: bool) -> list[Message]:
+        self._last_item_sent = seq
+        if seq == self.count - 1:
+            self._sent_last = True
+            if restart_final:
+                # Restarted on every request for the last item: the vehicle lacks it yet.
+                self._all_sent_at = self.clock()
+        return [Item(self.items[seq])]
+
+    def resume(self) -> None:
+        """Back to waiting for the final ACK after ACK_MISSING proved premature.
+
+        Used when the read-back is DENIED because the vehicle is still receiving.
+        """
+        if self.state is OpState.ACK_MISSING:
+            self.state = OpState.RUNNING
+            self._all_sent_at = self.clock()
 
     def _on_ack(self, msg: Ack) -> list[Message]:
         if msg.result == INVALID_SEQUENCE:
-            # ArduPilot NACKs a duplicate item and carries on; only the stall timer decides.
+            # ArduPilot NACKs a wrong-seq item, carries on, and re-requests only once a
+            # second. Either our resend of the awaited item k was a duplicate (it holds k and
+            # its request for k+1 was lost) or a late copy of an older item arrived (it still
+            # wants k). Send k+1 once, unasked, and resend both k and k+1 on timeouts until
+            # the next request: whichever it expects is taken, and so is k+1 right after k.
             self.invalid_sequence_acks += 1
+            self._window = self.WINDOW
+            k = self.highest_requested
+            if 0 <= k < self.count - 1 and self._speculated_after < k:
+                self._speculated_after = k
+                self._sent(first=False)
+                return self._send_item(k + 1, restart_final=False)
             return []
         if msg.result == ACCEPTED:
-            if self.count == 0 or self._all_sent_at is not None:
+            if self.count == 0 or self._sent_last:
                 self.state = OpState.DONE
                 self.opaque_id = msg.opaque_id
                 self._last_progress = self.clock()
@@ -540,8 +577,8 @@ class UploadOp(Operation):
                 )
             )
         item = None
-        if self.highest_requested >= 0 and msg.result not in (4, 14):
-            item = self.items[self.highest_requested]
+        if self._last_item_sent >= 0 and msg.result not in (4, 14):
+            item = self.items[self._last_item_sent]
         return self._fail(
             MissionRejected(
                 _result_name(msg.result),
@@ -560,7 +597,10 @@ class UploadOp(Operation):
     def _on_timeout(self, now: float) -> list[Message]:
         if self.highest_requested < 0:
             return [Count(self.count, self.mission_type)]
-        return [Item(self.items[self.highest_requested])]
+        out = self._send_item(self._awaited, restart_final=False)
+        for seq in range(self._awaited + 1, min(self.count, self._awaited + self._window)):
+            out += self._send_item(seq, restart_final=False)
+        return out
 
     def _on_silence(self, waited: float) -> None:
         if self._all_sent_at is not None:

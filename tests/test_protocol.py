@@ -142,17 +142,71 @@ def test_upload_ignores_requests_beyond_the_count() -> None:
     assert op.state is OpState.RUNNING
 
 
-def test_upload_ignores_ardupilot_invalid_sequence_nack_and_continues() -> None:
+def test_upload_does_not_abort_on_ardupilot_invalid_sequence_nack() -> None:
     op, _ = upload(3)
     op.start()
     op.receive(Request(0))
     op.receive(Request(1))
-    assert op.receive(Ack(13)) == []
+    op.receive(Ack(13))
     assert op.state is OpState.RUNNING
     assert op.receive(Request(2)) == [Item(op.items[2])]
     op.receive(Ack(0))
     assert op.state is OpState.DONE
     assert op.invalid_sequence_acks == 1
+
+
+def test_invalid_sequence_after_awaited_item_sends_the_next_item_once() -> None:
+    op, clock = upload(5)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    # the vehicle NACKs our duplicate of item 1: it holds 1, its request for 2 was lost
+    assert op.receive(Ack(13)) == [Item(op.items[2])]
+    assert op.receive(Ack(13)) == []  # once per awaited item, no NACK/item ping-pong
+    # from now on timeouts resend a short in-order burst: the vehicle takes what it expects
+    assert run_until_timeout(op, clock) == [Item(op.items[i]) for i in (1, 2, 3, 4)]
+
+
+def test_burst_starts_at_the_latest_request_and_stops_at_the_end() -> None:
+    op, clock = upload(5)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    op.receive(Ack(13))
+    op.receive(Request(3))
+    assert run_until_timeout(op, clock) == [Item(op.items[3]), Item(op.items[4])]
+
+
+def test_without_invalid_sequence_timeouts_resend_only_the_awaited_item() -> None:
+    op, clock = upload(5)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    assert run_until_timeout(op, clock) == [Item(op.items[1])]
+
+
+def test_ack_after_unrequested_last_item_is_success_not_early_ack() -> None:
+    op, _ = upload(3)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    op.receive(Ack(13))  # we send item 2 unasked
+    op.receive(Ack(0))
+    assert op.state is OpState.DONE
+
+
+def test_resume_after_premature_ack_missing_waits_again() -> None:
+    op, clock = upload(2)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    while not op.finished:
+        run_until_timeout(op, clock)
+    assert op.state is OpState.ACK_MISSING
+    op.resume()
+    assert op.state is OpState.RUNNING
+    op.receive(Ack(0))
+    assert op.state is OpState.DONE
 
 
 def test_upload_gives_up_after_silence_naming_last_acknowledged_item() -> None:
