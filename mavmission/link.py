@@ -514,6 +514,9 @@ class Connection:
                 msg += f" (is the vehicle sending to port {self.endpoint.port}?)"
             elif self.endpoint.kind == "udpout":
                 msg += f" (is an autopilot listening on {self.endpoint.host}:{self.endpoint.port}?)"
+            if not self.signing:
+                # A signed vehicle drops unsigned packets, so it may never learn we exist.
+                msg += "; if the vehicle requires MAVLink 2 signing, pass --signing-key FILE"
         return msg
 
     # -- running operations

@@ -666,7 +666,11 @@ class DownloadOp(Operation):
                 self._progressed()
                 return self._next()
             return []
-        if isinstance(msg, Ack) and self._matches(msg.mission_type) and msg.result != ACCEPTED:
+        if (
+            isinstance(msg, Ack)
+            and self._matches(msg.mission_type)
+            and msg.result not in (ACCEPTED, INVALID_SEQUENCE)  # leftovers of an upload
+        ):
             return self._fail(
                 MissionRejected(
                     _result_name(msg.result),

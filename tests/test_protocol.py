@@ -469,3 +469,11 @@ def test_set_current_times_out_with_clear_error() -> None:
         op.poll()
     assert isinstance(op.error, TransferTimeout)
     assert "seq 2" in str(op.error)
+
+
+def test_download_ignores_leftover_invalid_sequence_nack_of_an_upload() -> None:
+    op, _ = download()
+    op.start()
+    op.receive(Count(1))
+    op.receive(Ack(13))
+    assert op.state is OpState.RUNNING
