@@ -26,6 +26,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from mavmission.items import MissionItem, MissionType
 
 __all__ = [
+    "DUPLICATE_MODES",
     "FLAVOURS",
     "MISSION_RESULTS",
     "Vehicle",
@@ -35,6 +36,7 @@ __all__ = [
 ]
 
 FLAVOURS = ("px4", "ardupilot")
+DUPLICATE_MODES = ("rerequest", "nack", "ignore", "ignore-refresh")
 
 #: MAV_MISSION_RESULT by short name (NO_SPACE, DENIED, ...).
 MISSION_RESULTS: dict[str, int] = {
@@ -101,6 +103,12 @@ class VehicleConfig:
     #: the last request is older than this and than the measured round trip, so that
     #: injected duplicates cannot start an echo of requests and items.
     rerequest_gap_s: float = 0.01
+    #: What a duplicate of an item already stored gets: ``rerequest`` (the expected item is
+    #: requested again at once), ``nack`` (INVALID_SEQUENCE, as ArduPilot), ``ignore``
+    #: (nothing; the re-request timer recovers, as current PX4) or ``ignore-refresh``
+    #: (nothing, and the timer starts again, as MAVSDK's mission_raw_server). None = flavour
+    #: default: ``rerequest`` for PX4, ``nack`` for ArduPilot.
+    duplicates: str | None = None
     home: tuple[float, float, float] = (47.397742, 8.545594, 488.0)
     #: Test hook: after storing the item with this seq, never answer the mission protocol
     #: again (heartbeats go on).
@@ -121,6 +129,16 @@ class VehicleConfig:
             raise ValueError(f"flavour must be one of {FLAVOURS}, got {self.flavour!r}")
         if not 1 <= self.sysid <= 255:
             raise ValueError(f"sysid must be 1..255, got {self.sysid}")
+        if self.duplicates is not None and self.duplicates not in DUPLICATE_MODES:
+            raise ValueError(
+                f"duplicates must be one of {DUPLICATE_MODES}, got {self.duplicates!r}"
+            )
+
+    @property
+    def duplicate_mode(self) -> str:
+        if self.duplicates is not None:
+            return self.duplicates
+        return "rerequest" if self.flavour == "px4" else "nack"
 
     @property
     def mission_capacity(self) -> int:
@@ -228,13 +246,24 @@ class Vehicle:
         The mission's ``current`` flag marks the current item (SET_CURRENT), as on both
         autopilots; fence and rally items keep the flag they were sent with.
         """
-        items = list(self._lists[MissionType(mission_type)])
+        mission_type = MissionType(mission_type)
+        return [self._download_item(mission_type, s) for s in range(self._count(mission_type))]
+
+    def _count(self, mission_type: int) -> int:
+        n = len(self._lists[mission_type])
+        if self.is_ardupilot and mission_type == MissionType.MISSION:
+            return max(n, 1)  # home is always there
+        return n
+
+    def _download_item(self, mission_type: int, seq: int) -> MissionItem:
+        """One item as a download sends it (O(1): large lists are downloaded item by item)."""
         if mission_type != MissionType.MISSION:
-            return items
-        if self.is_ardupilot:
-            home = self.home_item()
-            items = [home, *items[1:]] if items else [home]
-        return [replace(i, current=1 if i.seq == self.current_seq else 0) for i in items]
+            return self._lists[mission_type][seq]
+        if self.is_ardupilot and seq == 0:
+            item = self.home_item()
+        else:
+            item = self._lists[mission_type][seq]
+        return replace(item, current=1 if seq == self.current_seq else 0)
 
     def home_item(self) -> MissionItem:
         lat, lon, alt = self.config.home
@@ -272,6 +301,15 @@ class Vehicle:
             mavlink2.MAV_STATE_STANDBY,
             3,
         )
+
+    def periodic(self) -> list[Message]:
+        """What the vehicle streams about once a second: HEARTBEAT, and MISSION_CURRENT
+        while it holds a mission (PX4 streams it; clients learn the current item from it)."""
+        out = [self.heartbeat()]
+        total = self._count(MissionType.MISSION)
+        if total:
+            out.append(mavlink2.MAVLink_mission_current_message(self.current_seq, total))
+        return out
 
     def _ack(self, to: Partner, result: int, mission_type: int) -> Message:
         return mavlink2.MAVLink_mission_ack_message(to[0], to[1], result, mission_type)
@@ -370,16 +408,7 @@ class Vehicle:
             ]
         up.retries = 0
         if item.seq != up.expected:
-            out = []
-            if self.is_ardupilot or item.seq > up.expected:
-                out.append(
-                    self._ack(partner, mavlink2.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
-                )
-            gap = max(self.config.rerequest_gap_s, 1.5 * up.srtt)
-            if not self.is_ardupilot and now - up.last_request_at >= gap:
-                self.stats["rerequests"] += 1
-                out.append(self._request(up, now))
-            return out
+            return self._out_of_sequence(up, item, partner, now)
         refusal = self._refuse(item)
         if refusal is not None:
             result, text = refusal
@@ -404,6 +433,24 @@ class Vehicle:
         if up.expected >= up.count or (self.config.early_ack and up.expected >= up.count // 2):
             return self._finish(up, [])
         return [self._request(up, now)]
+
+    def _out_of_sequence(
+        self, up: _Upload, item: MissionItem, partner: Partner, now: float
+    ) -> list[Message]:
+        """An item from the future is always INVALID_SEQUENCE (not fatal); a duplicate is
+        handled as ``config.duplicate_mode`` says."""
+        mode = self.config.duplicate_mode
+        out = []
+        if item.seq > up.expected or mode == "nack":
+            out.append(self._ack(partner, mavlink2.MAV_MISSION_INVALID_SEQUENCE, up.mission_type))
+        if mode == "rerequest":
+            gap = max(self.config.rerequest_gap_s, 1.25 * up.srtt)
+            if now - up.last_request_at >= gap:
+                self.stats["rerequests"] += 1
+                out.append(self._request(up, now))
+        elif mode == "ignore-refresh":  # MAVSDK's server: any item pushes its timer back
+            up.next_retry = now + self.config.interval_s
+        return out
 
     def _refuse(self, item: MissionItem) -> tuple[int, str] | None:
         cfg = self.config
@@ -450,7 +497,7 @@ class Vehicle:
             return [self._ack(partner, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)]
         if self._upload is not None:
             return [self._ack(partner, mavlink2.MAV_MISSION_DENIED, mtype)]
-        count = len(self.downloadable(mtype))
+        count = self._count(mtype)
         return [mavlink2.MAVLink_mission_count_message(partner[0], partner[1], count, mtype)]
 
     def _on_request(self, msg: Message, partner: Partner, now: float) -> list[Message]:
@@ -459,13 +506,13 @@ class Vehicle:
             return [self._ack(partner, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)]
         if self._upload is not None:
             return [self._ack(partner, mavlink2.MAV_MISSION_DENIED, mtype)]
-        items = self.downloadable(mtype)
-        if not 0 <= seq < len(items):
+        count = self._count(mtype)
+        if not 0 <= seq < count:
             return [
                 self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
-                self._text(f"Requested item {seq} of {len(items)}"),
+                self._text(f"Requested item {seq} of {count}"),
             ]
-        item = items[seq]
+        item = self._download_item(mtype, seq)
         self.stats["items_sent"] += 1
         if msg.get_type() == "MISSION_REQUEST":
             return self._legacy_item(partner, item)
@@ -541,7 +588,7 @@ class Vehicle:
         return [self._ack(partner, mavlink2.MAV_MISSION_ACCEPTED, mtype)]
 
     def _set_current(self, seq: int) -> tuple[bool, list[Message]]:
-        total = len(self.downloadable(MissionType.MISSION))
+        total = self._count(MissionType.MISSION)
         if not 0 <= seq < total:
             return False, [self._text(f"Set current: item {seq} out of range (have {total})")]
         self.current_seq = seq
