@@ -18,6 +18,7 @@ rather than failing: the caller downloads and compares before deciding.
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from enum import Enum
@@ -159,13 +160,14 @@ class Timing:
     ArduPilot's 1 s re-request interval and its 8 s upload timeout's spirit (PROTOCOL §2).
     The retransmission timeout starts at ``rto_initial_s`` and then follows the measured
     round trip (srtt + 4·rttvar, as TCP does), kept within ``[rto_min_s, rto_max_s]`` and
-    doubled after each unanswered resend. ``final_ack_s`` bounds the wait for the final
+    doubled (at most to 4x) after each unanswered resend, as long as no answer to a single
+    transmission has been timed (Karn's algorithm). ``final_ack_s`` bounds the wait for the final
     MISSION_ACK before the caller falls back to download-and-compare.
     """
 
     silence_s: float = 10.0
     rto_initial_s: float = 0.5
-    rto_min_s: float = 0.02
+    rto_min_s: float = 0.005
     rto_max_s: float = 1.5
     final_ack_s: float = 1.5
 
@@ -181,13 +183,22 @@ class Timing:
 
 
 class _Rto:
-    """Retransmission timer with Jacobson/Karels smoothing and exponential backoff."""
+    """Retransmission timer: smoothed RTT, capped by the recent minimum, with backoff.
+
+    srtt + 4·rttvar alone (TCP's rule) is inflated by every late, reordered answer; the
+    cap ``3·min_rtt + rto_min_s`` over the last 16 samples keeps resends prompt on a
+    jittery but fast link. A spurious resend costs one duplicate that every vehicle
+    tolerates, a missed one costs a whole timeout.
+    """
+
+    WINDOW = 16
 
     def __init__(self, timing: Timing) -> None:
         self.timing = timing
         self.srtt: float | None = None
         self.rttvar = 0.0
         self.backoff = 1
+        self._recent: deque[float] = deque(maxlen=self.WINDOW)
 
     def sample(self, rtt: float) -> None:
         if self.srtt is None:
@@ -195,19 +206,24 @@ class _Rto:
         else:
             self.rttvar = 0.75 * self.rttvar + 0.25 * abs(self.srtt - rtt)
             self.srtt = 0.875 * self.srtt + 0.125 * rtt
+        self._recent.append(rtt)
         self.backoff = 1
 
     @property
     def value(self) -> float:
         t = self.timing
-        base = t.rto_initial_s if self.srtt is None else self.srtt + 4 * self.rttvar
+        if self.srtt is None:
+            base = t.rto_initial_s
+        else:
+            base = min(self.srtt + 4 * self.rttvar, 3 * min(self._recent) + t.rto_min_s)
         return min(t.rto_max_s, max(t.rto_min_s, base) * self.backoff)
 
     def timed_out(self) -> None:
-        self.backoff = min(self.backoff * 2, 64)
+        # Capped low: on a lossy link most timeouts are losses, not congestion, and with
+        # 50 % round-trip loss an uncapped doubling makes the expected wait per item diverge.
+        self.backoff = min(self.backoff * 2, self.MAX_BACKOFF)
 
-    def progressed(self) -> None:
-        self.backoff = 1
+    MAX_BACKOFF = 2
 
 
 # --------------------------------------------------------------------------- words
@@ -387,8 +403,9 @@ class Operation:
     def _progressed(self) -> None:
         now = self.clock()
         if self._sent_at is not None:
+            # Karn: only answers to a single transmission are timed; until one arrives the
+            # backed-off timeout stays, so a slow vehicle is not flooded with resends.
             self._rto.sample(now - self._sent_at)
-        self._rto.progressed()
         self._last_progress = now
 
     def _fail(self, error: LinkError) -> list[Message]:
@@ -410,6 +427,7 @@ class UploadOp(Operation):
     """Upload one list (mission, fence or rally); the vehicle drives the transfer."""
 
     operation = "upload"
+    WINDOW = 4
 
     def __init__(
         self,
@@ -440,6 +458,15 @@ class UploadOp(Operation):
         self.invalid_sequence_acks = 0
         self.legacy_requests = 0
         self._all_sent_at: float | None = None
+        #: The item the vehicle is believed to wait for: resent on timeouts.
+        self._awaited = 0
+        self._speculated_after = -1
+        #: Items resent per timeout: 1, or WINDOW once the vehicle has NACKed with
+        #: INVALID_SEQUENCE (ArduPilot-like: it takes the next in-order items of a burst
+        #: instead of re-requesting, so a burst survives a lost request).
+        self._window = 1
+        self._last_item_sent = -1
+        self._sent_last = False
 
     @property
     def last_acknowledged(self) -> int:
@@ -495,19 +522,46 @@ class UploadOp(Operation):
             first = True
         else:
             first = False  # duplicate or reordered request: answer it, learn no RTT
-        if msg.seq == self.count - 1:
-            # Restarted on every request for the last item: the vehicle does not have it yet.
-            self._all_sent_at = self.clock()
+        if msg.seq >= self.highest_requested:
+            self._awaited = msg.seq
         self._sent(first=first)
-        return [Item(self.items[msg.seq])]
+        return self._send_item(msg.seq, restart_final=True)
+
+    def _send_item(self, seq: int, *, restart_final: bool) -> list[Message]:
+        self._last_item_sent = seq
+        if seq == self.count - 1:
+            self._sent_last = True
+            if restart_final:
+                # Restarted on every request for the last item: the vehicle lacks it yet.
+                self._all_sent_at = self.clock()
+        return [Item(self.items[seq])]
+
+    def resume(self) -> None:
+        """Back to waiting for the final ACK after ACK_MISSING proved premature.
+
+        Used when the read-back is DENIED because the vehicle is still receiving.
+        """
+        if self.state is OpState.ACK_MISSING:
+            self.state = OpState.RUNNING
+            self._all_sent_at = self.clock()
 
     def _on_ack(self, msg: Ack) -> list[Message]:
         if msg.result == INVALID_SEQUENCE:
-            # ArduPilot NACKs a duplicate item and carries on; only the stall timer decides.
+            # ArduPilot NACKs a wrong-seq item, carries on, and re-requests only once a
+            # second. Either our resend of the awaited item k was a duplicate (it holds k and
+            # its request for k+1 was lost) or a late copy of an older item arrived (it still
+            # wants k). Send k+1 once, unasked, and resend both k and k+1 on timeouts until
+            # the next request: whichever it expects is taken, and so is k+1 right after k.
             self.invalid_sequence_acks += 1
+            self._window = self.WINDOW
+            k = self.highest_requested
+            if 0 <= k < self.count - 1 and self._speculated_after < k:
+                self._speculated_after = k
+                self._sent(first=False)
+                return self._send_item(k + 1, restart_final=False)
             return []
         if msg.result == ACCEPTED:
-            if self.count == 0 or self._all_sent_at is not None:
+            if self.count == 0 or self._sent_last:
                 self.state = OpState.DONE
                 self.opaque_id = msg.opaque_id
                 self._last_progress = self.clock()
@@ -523,8 +577,8 @@ class UploadOp(Operation):
                 )
             )
         item = None
-        if self.highest_requested >= 0 and msg.result not in (4, 14):
-            item = self.items[self.highest_requested]
+        if self._last_item_sent >= 0 and msg.result not in (4, 14):
+            item = self.items[self._last_item_sent]
         return self._fail(
             MissionRejected(
                 _result_name(msg.result),
@@ -543,7 +597,10 @@ class UploadOp(Operation):
     def _on_timeout(self, now: float) -> list[Message]:
         if self.highest_requested < 0:
             return [Count(self.count, self.mission_type)]
-        return [Item(self.items[self.highest_requested])]
+        out = self._send_item(self._awaited, restart_final=False)
+        for seq in range(self._awaited + 1, min(self.count, self._awaited + self._window)):
+            out += self._send_item(seq, restart_final=False)
+        return out
 
     def _on_silence(self, waited: float) -> None:
         if self._all_sent_at is not None:
@@ -609,7 +666,11 @@ class DownloadOp(Operation):
                 self._progressed()
                 return self._next()
             return []
-        if isinstance(msg, Ack) and self._matches(msg.mission_type) and msg.result != ACCEPTED:
+        if (
+            isinstance(msg, Ack)
+            and self._matches(msg.mission_type)
+            and msg.result not in (ACCEPTED, INVALID_SEQUENCE)  # leftovers of an upload
+        ):
             return self._fail(
                 MissionRejected(
                     _result_name(msg.result),
