@@ -162,7 +162,9 @@ class Timing:
     round trip (srtt + 4·rttvar, as TCP does), kept within ``[rto_min_s, rto_max_s]`` and
     doubled (at most to 4x) after each unanswered resend, as long as no answer to a single
     transmission has been timed (Karn's algorithm). ``final_ack_s`` bounds the wait for the final
-    MISSION_ACK before the caller falls back to download-and-compare.
+    MISSION_ACK before the caller falls back to download-and-compare. After four fast
+    resends in a row one wait lasts ``quiet_s``, longer than the vehicles' own re-request
+    timers (PX4 0.25 s, MAVSDK 0.5 s), so that a vehicle whose request was lost asks again.
     """
 
     silence_s: float = 10.0
@@ -170,9 +172,17 @@ class Timing:
     rto_min_s: float = 0.005
     rto_max_s: float = 1.5
     final_ack_s: float = 1.5
+    quiet_s: float = 0.6
 
     def __post_init__(self) -> None:
-        for name in ("silence_s", "rto_initial_s", "rto_min_s", "rto_max_s", "final_ack_s"):
+        for name in (
+            "silence_s",
+            "rto_initial_s",
+            "rto_min_s",
+            "rto_max_s",
+            "final_ack_s",
+            "quiet_s",
+        ):
             value = getattr(self, name)
             if not value > 0:
                 raise InputError(f"timing: {name} must be positive (got {value!r})")
@@ -198,6 +208,7 @@ class _Rto:
         self.srtt: float | None = None
         self.rttvar = 0.0
         self.backoff = 1
+        self.consecutive = 0
         self._recent: deque[float] = deque(maxlen=self.WINDOW)
 
     def sample(self, rtt: float) -> None:
@@ -216,9 +227,21 @@ class _Rto:
             base = t.rto_initial_s
         else:
             base = min(self.srtt + 4 * self.rttvar, 3 * min(self._recent) + t.rto_min_s)
-        return min(t.rto_max_s, max(t.rto_min_s, base) * self.backoff)
+        rto = min(t.rto_max_s, max(t.rto_min_s, base) * self.backoff)
+        if self.consecutive % (self.FAST + 1) == self.FAST:
+            # Go quiet once in a while: a vehicle that restarts its re-request timer on
+            # every item it gets (MAVSDK's server) asks again only when we stop talking.
+            return max(rto, t.quiet_s)
+        return rto
+
+    #: Fast resends in a row before one quiet wait of ``quiet_s``.
+    FAST = 4
+
+    def progress(self) -> None:
+        self.consecutive = 0
 
     def timed_out(self) -> None:
+        self.consecutive += 1
         # Capped low: on a lossy link most timeouts are losses, not congestion, and with
         # 50 % round-trip loss an uncapped doubling makes the expected wait per item diverge.
         self.backoff = min(self.backoff * 2, self.MAX_BACKOFF)
@@ -406,6 +429,7 @@ class Operation:
             # Karn: only answers to a single transmission are timed; until one arrives the
             # backed-off timeout stays, so a slow vehicle is not flooded with resends.
             self._rto.sample(now - self._sent_at)
+        self._rto.progress()
         self._last_progress = now
 
     def _fail(self, error: LinkError) -> list[Message]:
@@ -465,6 +489,7 @@ class UploadOp(Operation):
         #: INVALID_SEQUENCE (ArduPilot-like: it takes the next in-order items of a burst
         #: instead of re-requesting, so a burst survives a lost request).
         self._window = 1
+        self._unanswered = 0
         self._last_item_sent = -1
         self._sent_last = False
 
@@ -518,6 +543,7 @@ class UploadOp(Operation):
             self.legacy_requests += 1
         if msg.seq > self.highest_requested:
             self.highest_requested = msg.seq
+            self._unanswered = 0
             self._progressed()
             first = True
         else:
@@ -597,8 +623,13 @@ class UploadOp(Operation):
     def _on_timeout(self, now: float) -> list[Message]:
         if self.highest_requested < 0:
             return [Count(self.count, self.mission_type)]
+        # Unanswered resends widen the burst too: a vehicle that silently ignores our
+        # duplicate of k (and, like MAVSDK's server, restarts its re-request timer on it)
+        # holds k and waits for k+1, whose request was lost.
+        self._unanswered += 1
+        window = max(self._window, min(self.WINDOW, self._unanswered))
         out = self._send_item(self._awaited, restart_final=False)
-        for seq in range(self._awaited + 1, min(self.count, self._awaited + self._window)):
+        for seq in range(self._awaited + 1, min(self.count, self._awaited + window)):
             out += self._send_item(seq, restart_final=False)
         return out
 

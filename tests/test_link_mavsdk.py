@@ -116,3 +116,20 @@ def test_upload_reports_progress_to_the_callback(mavsdk_server: Server) -> None:
     assert phases == {"upload mission", "verify mission"}
     assert ("upload mission", 5, 5) in seen
     assert ("verify mission", 5, 5) in seen
+
+
+def test_upload_to_mavsdk_server_through_10pct_loss_completes(mavsdk_server: Server) -> None:
+    """MAVSDK's server restarts its re-request timer on every item it receives; our quiet
+    waits let it ask again (its own client fails this at 10 % loss, PROTOCOL/issue 5)."""
+    from mavmission.faults import FaultSpec, UdpRelay
+
+    sent = waypoints(200)
+    with UdpRelay(mavsdk_server.port, FaultSpec(loss=0.1, seed=11)) as relay:
+        with connect(f"udpout:127.0.0.1:{relay.port}", heartbeat_timeout_s=10) as conn:
+            report = upload_mission(conn, Mission("px4", sent), statustext_window_s=0)
+    assert mavsdk_server.arrived.wait(5)
+    result, plan = mavsdk_server.plans[-1]
+    assert result == 1
+    assert len(plan.mission_items) == 200
+    assert [m.x for m in plan.mission_items] == [i.x for i in sent]
+    assert report.lists[0].verified

@@ -477,3 +477,15 @@ def test_download_ignores_leftover_invalid_sequence_nack_of_an_upload() -> None:
     op.receive(Count(1))
     op.receive(Ack(13))
     assert op.state is OpState.RUNNING
+
+
+def test_unanswered_resends_widen_into_an_in_order_burst() -> None:
+    op, clock = upload(6)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    assert run_until_timeout(op, clock) == [Item(op.items[1])]
+    # still nothing: maybe it holds 1 and its request for 2 was lost
+    assert run_until_timeout(op, clock) == [Item(op.items[1]), Item(op.items[2])]
+    op.receive(Request(2))
+    assert run_until_timeout(op, clock) == [Item(op.items[2])]
