@@ -124,9 +124,11 @@ def test_upload_to_mavsdk_server_through_10pct_loss_completes(mavsdk_server: Ser
     from mavmission.faults import FaultSpec, UdpRelay
 
     sent = waypoints(200)
-    with UdpRelay(mavsdk_server.port, FaultSpec(loss=0.1, seed=11)) as relay:
-        with connect(f"udpout:127.0.0.1:{relay.port}", heartbeat_timeout_s=10) as conn:
-            report = upload_mission(conn, Mission("px4", sent), statustext_window_s=0)
+    with (
+        UdpRelay(mavsdk_server.port, FaultSpec(loss=0.1, seed=11)) as relay,
+        connect(f"udpout:127.0.0.1:{relay.port}", heartbeat_timeout_s=10) as conn,
+    ):
+        report = upload_mission(conn, Mission("px4", sent), statustext_window_s=0)
     assert mavsdk_server.arrived.wait(5)
     result, plan = mavsdk_server.plans[-1]
     assert result == 1
