@@ -380,8 +380,12 @@ def test_cli_upload_download_clear_round_trip(
     write_mission_file(plan, mission)
     url = px4_fake.url_for_client
     assert main(["upload", str(plan), url, "--timeout", "3"]) == 0
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out = captured.out
     assert "uploaded 8 mission, 4 fence items to system 1 (px4)" in out
+    # stderr is not a terminal here: plain progress lines instead of a bar
+    assert "mavmission: upload mission: 8/8" in captured.err
+    assert "mavmission: verify fence: 4/4" in captured.err
     assert "verified by read-back" in out
     assert exact(waypoints(8), px4_fake.stored())
 
