@@ -366,9 +366,14 @@ class Connection:
             return self._queue.pop(0)
         end = time.monotonic() + max(0.0, timeout_s)
         mav = self.master.mav
+        first = True
         while True:
-            remaining = end - time.monotonic()
-            ready, _, _ = select.select([self.master.port], [], [], max(0.0, remaining))
+            if first:  # the answer is often already there: skip the select() call
+                ready: list[Any] = [True]
+                first = False
+            else:
+                remaining = end - time.monotonic()
+                ready, _, _ = select.select([self.master.port], [], [], max(0.0, remaining))
             if ready:
                 data = self.master.recv()
                 if data:

@@ -471,7 +471,8 @@ class UploadOp(Operation):
                     f"{type_name(mission_type)} item {index}: seq is {item.seq}, expected "
                     f"{index} (items must be numbered 0, 1, 2, ... in order)"
                 )
-            checked.append(replace(item, mission_type=mission_type))
+            same = item.mission_type == mission_type
+            checked.append(item if same else replace(item, mission_type=mission_type))
         self.items: tuple[MissionItem, ...] = tuple(checked)
         self.count = len(self.items)
         self.command_name = command_name
