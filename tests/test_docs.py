@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from mavmission.cli import build_parser
@@ -32,3 +33,11 @@ def test_every_command_is_documented() -> None:
         "fake-autopilot",
     ):
         assert f"## `mavmission {name}`" in doc
+
+
+def test_relative_links_resolve() -> None:
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for target in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", page.read_text()):
+            if "://" in target:
+                continue
+            assert (page.parent / target).exists(), f"{page.name}: broken link {target}"
