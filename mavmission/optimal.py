@@ -42,6 +42,12 @@ from mavmission.spatial import Obstacles
 
 #: Work cap of the lower-bound computation (circle builds x relaxation size).
 LB_WORK = 6_000
+#: Discs near the guide paths whose tangent lines the chord search uses, and its pop budget.
+CHORD_DISCS = 120
+CHORD_POPS = 3_000
+#: Maps up to this many obstacles run the chord search; up to CHORD_FIRST_N it runs alone.
+CHORD_MAX_N = 100
+CHORD_FIRST_N = 30
 Done = Callable[..., PlanResult]
 Vec = np.ndarray[Any, Any]
 
@@ -200,18 +206,32 @@ def _plan_2d(
         )
     turns_lb = max(1, min_turns_2d(problem))
     lower = lbres.length + tc * turns_lb
-    p = params or _default_params(obs.n, 2)
-    paths = fan_search(
-        obs,
-        start,
-        goal,
-        tc,
-        deadline,
-        p,
-        problem.max_turn_deg,
-    )
-    best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, deadline)
+    guides = [[np.asarray(q, float) for q in lbres.points]]
+    best: list[Vec] | None = None
+    best_cost = math.inf
+    chord_cost = math.inf
+    use_chords = problem.max_turn_deg is None and obs.n <= CHORD_MAX_N
+    if use_chords and params is None and obs.n <= CHORD_FIRST_N and tc >= 1.0:
+        # Small map, turns that matter: the tangent-line search alone is fast and good (with
+        # cheap turns, many-vertex arc hugging wins and the fan search does that better).
+        chord = _chord_stage(obs, start, goal, tc, guides, math.inf, deadline, lbres.length)
+        if chord is not None:
+            best, best_cost = chord, _cost(chord, tc)
+            chord_cost = best_cost
+    if best is None:
+        p = params or _default_params(obs.n, 2)
+        paths = fan_search(obs, start, goal, tc, deadline, p, problem.max_turn_deg)
+        best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, deadline)
+        if use_chords and best_cost > lower * 1.001:
+            if best is not None:
+                guides.append(best)
+            chord = _chord_stage(obs, start, goal, tc, guides, best_cost, deadline, lbres.length)
+            if chord is not None:
+                chord_cost = _cost(chord, tc)
+                if chord_cost < best_cost - 1e-9:
+                    best, best_cost = chord, chord_cost
     stats = {
+        "chord_cost": chord_cost,
         "length_bound": lbres.length,
         "length_bound_exact": lbres.exact,
         "min_turns": turns_lb,
@@ -226,6 +246,50 @@ def _plan_2d(
     status = PlanStatus.SOLVED if time.monotonic() < deadline else PlanStatus.TIMEOUT
     gap = best_cost / lower
     return done(status, best, lower, f"certified gap {gap:.3f}", **stats)
+
+
+def _chord_stage(
+    obs: Obstacles,
+    start: Vec,
+    goal: Vec,
+    tc: float,
+    guides: list[list[Vec]],
+    ub: float,
+    deadline: float,
+    length_lb: float = 0.0,
+) -> list[Vec] | None:
+    """Tangent-line A* near the guide paths (see :mod:`mavmission.chords`), then polished."""
+    from mavmission.chords import chord_search, near_guides
+
+    lo, hi = obs.search_lo, obs.search_hi
+    cs = float(max(hi - lo)) / 90.0
+    shape = np.maximum(1, np.ceil((hi - lo) / cs).astype(int))
+    (geo,) = _geodesic_fields(obs, (lo, cs, shape), [goal])
+
+    def to_goal(x: Vec) -> Vec:
+        cell = np.clip(((x - lo) / cs).astype(int), 0, shape - 1)
+        v = geo[cell[:, 0] * shape[1] + cell[:, 1]]
+        return np.asarray(np.where(np.isfinite(v), v, 0.0))
+
+    ids = near_guides(obs, guides, CHORD_DISCS)
+    path = chord_search(
+        obs,
+        start,
+        goal,
+        tc,
+        ids,
+        ub,
+        deadline,
+        max_pops=CHORD_POPS,
+        to_goal=to_goal,
+        length_lb=length_lb,
+    )
+    if path is None:
+        return None
+    ref = refine_path(path, obs, tc, None, deadline)
+    if obs.path_free(ref) and _cost(ref, tc) < _cost(path, tc):
+        return ref
+    return path
 
 
 def _polish(

@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from mavmission.chords import chord_search
 from mavmission.geometry import check_path, path_cost
 from mavmission.lowerbound import enclosure_2d, enclosure_3d, length_bound_2d, min_turns_2d
 from mavmission.optimal import plan_optimal, turn_angles_deg
 from mavmission.problem import PlanStatus, Problem
+from mavmission.spatial import Obstacles
 
 
 def make(
@@ -252,3 +255,37 @@ def test_random_maps_valid_bounded_locally_minimal_deterministic(prob: Problem) 
     again = plan_optimal(prob)
     if PlanStatus.TIMEOUT not in (res.status, again.status):  # effort is work-bounded
         assert again.waypoints == res.waypoints
+
+
+# ------------------------------------------------------------------ tangent-line (chord) search
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_maps())
+def test_chord_search_paths_are_valid_and_respect_the_bound(prob: Problem) -> None:
+    obs = Obstacles.from_problem(prob)
+    s, g = np.array(prob.start), np.array(prob.goal)
+    path = chord_search(
+        obs,
+        s,
+        g,
+        prob.turn_cost,
+        np.arange(obs.n),
+        math.inf,
+        time.monotonic() + 20.0,
+        max_pops=800,
+    )
+    if path is None:
+        return
+    wps = tuple(tuple(float(v) for v in p) for p in path)
+    assert wps[0] == prob.start and wps[-1] == prob.goal
+    assert valid(prob, wps)
+    ub = path_cost(wps, prob.turn_cost)
+    # With the incumbent as upper bound, the search only ever returns something cheaper.
+    again = chord_search(
+        obs, s, g, prob.turn_cost, np.arange(obs.n), ub, time.monotonic() + 20.0, max_pops=800
+    )
+    assert (
+        again is None
+        or path_cost(tuple(tuple(float(v) for v in p) for p in again), prob.turn_cost) < ub
+    )
