@@ -1,14 +1,17 @@
-"""Turn-aware A* over exact tangent lines (2D): the few-turn routes that ray fans miss.
+"""Turn-aware search over exact tangent lines (2D), for few-turn routes through narrow gaps.
 
-A locally optimal polyline among discs has every leg pinned by two contacts, so each leg lies
-on a common tangent of two discs or on a tangent from the start or the goal. This search walks
-those lines: a state is (line, position, direction); moving along a line is free up to its
-first obstacle (exact disc/line intervals, computed once per line and cached), and a turn is a
-switch to another line at their intersection point, costing ``turn_cost``. A* orders states by
-``g + |x - goal| + turn_cost x (line is not a goal tangent)``, which never overestimates, and
-prunes anything that cannot beat the incumbent cost. The candidate lines come from a small set
-of discs near given guide paths (the exact shortest path and the fan search's best path), so
-nothing is quadratic in N; blocking is always tested against *every* obstacle.
+Most legs of a locally optimal polyline among discs are pinned by two contacts, so they lie
+on a common tangent of two discs or on a tangent from the start or the goal (legs that touch
+one disc only are approximated by a neighbouring bitangent and fixed by the local
+optimisation afterwards). This search walks those lines: a state is (line, position,
+direction); moving along a line is free up to its first obstacle (exact disc/line intervals,
+computed once per line and cached), and a turn is a switch to another line at their
+intersection point, costing ``turn_cost``. Pruning uses an estimate that never overestimates
+(``max(|x - goal|, to_goal(x), L* - length so far) + turn_cost`` unless the line is a goal
+tangent) against the incumbent; the search order inflates it (weighted A*), so it is an
+anytime search, not a proof of optimality. The candidate lines come from a small set of discs
+near given guide paths, so nothing is quadratic in N; blocking is always tested against
+*every* obstacle, and the returned path is re-checked exactly.
 """
 
 from __future__ import annotations
