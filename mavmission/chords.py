@@ -6,12 +6,13 @@ one disc only are approximated by a neighbouring bitangent and fixed by the loca
 optimisation afterwards). This search walks those lines: a state is (line, position,
 direction); moving along a line is free up to its first obstacle (exact disc/line intervals,
 computed once per line and cached), and a turn is a switch to another line at their
-intersection point, costing ``turn_cost``. Pruning uses an estimate that never overestimates
-(``max(|x - goal|, to_goal(x), L* - length so far) + turn_cost`` unless the line is a goal
-tangent) against the incumbent; the search order inflates it (weighted A*), so it is an
-anytime search, not a proof of optimality. The candidate lines come from a small set of discs
-near given guide paths, so nothing is quadratic in N; blocking is always tested against
-*every* obstacle, and the returned path is re-checked exactly.
+intersection point, costing ``turn_cost``. Pruning compares the incumbent with
+``g + max(|x - goal|, to_goal(x), L* - length so far) + turn_cost`` (no turn on a goal tangent);
+without ``to_goal`` that never overestimates (the optimal planner passes a grid geodesic,
+which can, where a gap is narrower than a cell); the search order inflates it (weighted
+A*), so it is an anytime search, not a proof of optimality. The candidate lines come from a
+small set of discs near given guide paths, so nothing is quadratic in N; blocking is always
+tested against *every* obstacle, and the returned path is re-checked exactly.
 """
 
 from __future__ import annotations
