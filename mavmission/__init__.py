@@ -14,6 +14,7 @@ from mavmission.errors import (
     MissionFileError,
     MissionRejected,
     NoPathError,
+    ProtocolError,
     TransferTimeout,
     VerificationError,
 )
@@ -32,6 +33,7 @@ __all__ = [
     "MissionFileError",
     "MissionRejected",
     "NoPathError",
+    "ProtocolError",
     "TransferTimeout",
     "VerificationError",
     "__version__",

@@ -12,6 +12,7 @@ The tree::
         ├── HeartbeatTimeout        nothing (or nothing usable) heard on the link
         ├── TransferTimeout         the vehicle went silent mid-transfer
         ├── MissionRejected         the vehicle NACKed (MAV_MISSION_RESULT in words)
+        ├── ProtocolError           the vehicle broke the protocol (e.g. an early ACK)
         └── VerificationError       read-back differs from what we sent
 
 The CLI catches only ``MavmissionError`` and prints its message; anything else is a bug
@@ -108,6 +109,10 @@ class MissionRejected(LinkError):
     def __init__(self, result: str, message: str) -> None:
         self.result = result
         super().__init__(message)
+
+
+class ProtocolError(LinkError):
+    """The vehicle broke the protocol in a way we cannot recover from (e.g. an early ACK)."""
 
 
 class VerificationError(LinkError):

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import hashlib
 import ipaddress
 import json
 import math
@@ -42,9 +41,10 @@ from typing import Any
 from pymavlink.dialects.v20 import common as mavlink2
 
 from mavmission.atomic import write_text_atomic
-from mavmission.errors import ConnectionStringError, InputError, MissionFileError
+from mavmission.errors import ConnectionStringError, MissionFileError
 from mavmission.faults import FaultLine, FaultSpec
 from mavmission.items import MissionItem, MissionType
+from mavmission.signing import load_signing_key
 from mavmission.vehicle import Vehicle, VehicleConfig
 
 __all__ = [
@@ -113,19 +113,6 @@ def parse_fake_url(url: str) -> FakeUrl:
             + ("" if scheme == "udpout" else " (or 0 for a free port)")
         )
     return FakeUrl(scheme, host, port)
-
-
-def load_signing_key(path: str | os.PathLike[str]) -> bytes:
-    """A 32-byte key from a file: 64 hex digits, or a passphrase hashed with SHA-256 (MAVProxy)."""
-    try:
-        text = Path(path).read_text(encoding="utf-8").strip()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read signing key: {exc}") from None
-    if not text:
-        raise InputError(f"{path}: signing key file is empty (want 64 hex digits or a passphrase)")
-    if re.fullmatch(r"[0-9a-fA-F]{64}", text):
-        return bytes.fromhex(text)
-    return hashlib.sha256(text.encode("utf-8")).digest()
 
 
 def _item_to_json(item: MissionItem) -> dict[str, Any]:

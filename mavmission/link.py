@@ -9,7 +9,6 @@ an optional callback, vehicle STATUSTEXT into the reports.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import re
 import select
@@ -18,7 +17,6 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any
 
 from mavmission.errors import (
@@ -51,6 +49,7 @@ from mavmission.protocol import (
     UploadOp,
     type_name,
 )
+from mavmission.signing import load_signing_key
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # MAVLINK20 must be set first
@@ -177,24 +176,6 @@ def parse_url(url: str) -> Endpoint:
             f"device path; {_USAGE}"
         )
     return Endpoint(url=text, kind="serial", device=device, baud=baud)
-
-
-def load_signing_key(path: str | os.PathLike[str]) -> bytes:
-    """Read a MAVLink 2 signing key: 64 hex digits, or a passphrase hashed with SHA-256.
-
-    The passphrase rule is MAVProxy's ``signing setup PASSPHRASE``.
-    """
-    try:
-        text = Path(path).read_text(encoding="utf-8").strip()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"signing key file {os.fspath(path)}: cannot read it ({exc})") from exc
-    if not text:
-        raise InputError(
-            f"signing key file {os.fspath(path)}: empty; expected 64 hex digits or a passphrase"
-        )
-    if re.fullmatch(r"[0-9a-fA-F]{64}", text):
-        return bytes.fromhex(text)
-    return hashlib.sha256(text.encode("utf-8")).digest()
 
 
 # --------------------------------------------------------------------------- reports

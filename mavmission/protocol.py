@@ -23,7 +23,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from enum import Enum
 
-from mavmission.errors import InputError, LinkError, MissionRejected, TransferTimeout
+from mavmission.errors import (
+    InputError,
+    LinkError,
+    MissionRejected,
+    ProtocolError,
+    TransferTimeout,
+)
 from mavmission.items import MissionItem, MissionType
 
 __all__ = [
@@ -75,10 +81,6 @@ RESULT_NAMES: dict[int, str] = {
     14: "MAV_MISSION_DENIED",
     15: "MAV_MISSION_OPERATION_CANCELLED",
 }
-
-
-class ProtocolError(LinkError):
-    """The vehicle broke the protocol in a way we cannot recover from (e.g. an early ACK)."""
 
 
 # --------------------------------------------------------------------------- messages
