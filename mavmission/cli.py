@@ -224,8 +224,9 @@ def _add_clear(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _link_setup(args: argparse.Namespace) -> tuple[Any, Any]:
     """Validate URL, key and timeout before any socket opens (bad input exits 2)."""
     from mavmission.errors import InputError
-    from mavmission.link import load_signing_key, parse_url
+    from mavmission.link import parse_url
     from mavmission.protocol import Timing
+    from mavmission.signing import load_signing_key
 
     parse_url(args.url)
     if not args.timeout > 0:
@@ -236,6 +237,19 @@ def _link_setup(args: argparse.Namespace) -> tuple[Any, Any]:
             raise InputError(f"--{name.replace('_', '-')} must be 1-255 (got {value})")
     key = load_signing_key(args.signing_key) if args.signing_key else None
     return key, Timing(silence_s=args.timeout)
+
+
+def _connect(args: argparse.Namespace, key: bytes | None) -> Any:
+    """Open ``args.url`` with the shared link options (heartbeat wait, target ids)."""
+    from mavmission.link import connect
+
+    return connect(
+        args.url,
+        signing_key=key,
+        heartbeat_timeout_s=args.timeout,
+        target_system=args.target_system,
+        target_component=args.target_component,
+    )
 
 
 class _ProgressView:
@@ -276,7 +290,7 @@ class _ProgressView:
 
 
 def _cmd_upload(args: argparse.Namespace) -> int:
-    from mavmission.link import connect, upload_mission
+    from mavmission.link import upload_mission
     from mavmission.missionfile import read_mission_file
     from mavmission.protocol import type_name
 
@@ -284,13 +298,7 @@ def _cmd_upload(args: argparse.Namespace) -> int:
     key, timing = _link_setup(args)
     view = _ProgressView()
     try:
-        with connect(
-            args.url,
-            signing_key=key,
-            heartbeat_timeout_s=args.timeout,
-            target_system=args.target_system,
-            target_component=args.target_component,
-        ) as conn:
+        with _connect(args, key) as conn:
             if conn.firmware != mission.firmware:
                 # Re-read for the vehicle's flavour: home at seq 0 on ArduPilot only.
                 mission = read_mission_file(args.file, firmware=conn.firmware)
@@ -317,20 +325,14 @@ def _cmd_upload(args: argparse.Namespace) -> int:
 
 
 def _cmd_download(args: argparse.Namespace) -> int:
-    from mavmission.link import connect, download_mission
+    from mavmission.link import download_mission
     from mavmission.missionfile import file_kind, lost_in, write_mission_file
 
     file_kind(args.output)  # an unknown suffix fails before any socket opens
     key, timing = _link_setup(args)
     view = _ProgressView()
     try:
-        with connect(
-            args.url,
-            signing_key=key,
-            heartbeat_timeout_s=args.timeout,
-            target_system=args.target_system,
-            target_component=args.target_component,
-        ) as conn:
+        with _connect(args, key) as conn:
             mission = download_mission(conn, timing=timing, progress=view)
     finally:
         view.close()
@@ -345,16 +347,10 @@ def _cmd_download(args: argparse.Namespace) -> int:
 
 
 def _cmd_clear(args: argparse.Namespace) -> int:
-    from mavmission.link import clear_mission, connect
+    from mavmission.link import clear_mission
 
     key, timing = _link_setup(args)
-    with connect(
-        args.url,
-        signing_key=key,
-        heartbeat_timeout_s=args.timeout,
-        target_system=args.target_system,
-        target_component=args.target_component,
-    ) as conn:
+    with _connect(args, key) as conn:
         clear_mission(conn, timing=timing)
     print(f"cleared mission, fence and rally on system {conn.target_system} ({args.url})")
     return EXIT_OK
