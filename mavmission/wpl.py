@@ -4,9 +4,10 @@ Writer: header ``QGC WPL 110``; one line per item, exactly 12 tab-separated colu
 ``seq current frame command p1 p2 p3 p4 lat lon alt autocontinue``; line 0 is home (command
 16, frame 0, current 1, altitude AMSL); latitude/longitude with 8 decimals so degE7 survives
 (pymavlink's ``%f`` keeps 6, about 11 cm); params with 8 decimals, altitude with 6; NaN as
-``nan`` (as MAVProxy writes it); ``\\n`` line ends, no comments, no blank lines. Frames are
-written as QGC and Mission Planner write them (0/3/10): QGC reads any other global frame as
-absolute altitude (mavlink/qgroundcontrol#10596).
+``NaN`` (as Mission Planner writes it; MAVProxy's ``nan`` is read too); ``\\n`` line ends,
+no comments, no blank lines. Frames are written as QGC and Mission Planner write them
+(0/3/10): QGC reads any other global frame as absolute altitude
+(mavlink/qgroundcontrol#10596).
 
 Reader: accepts what Mission Planner, MAVProxy and QGroundControl write (CRLF line ends, a
 UTF-8 BOM, ``#`` comment and blank lines as pymavlink and MAVSDK allow, Mission Planner's
@@ -47,13 +48,16 @@ _COLUMNS = (
     "autocontinue",
 )
 _INT_RE = re.compile(r"\d+")
-_FLOAT_RE = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|[+-]?nan", re.IGNORECASE)
+# "nan" in any case, but unsigned: QGroundControl (Qt) reads "-nan" as 0.
+_FLOAT_RE = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|nan", re.IGNORECASE)
 _ACCEPTED_FRAMES = GLOBAL_FRAMES | {MavFrame.MISSION}
 
 
 def _f(value: float, decimals: int) -> str:
     if math.isnan(value):
-        return "nan"
+        # Mission Planner writes "NaN" (.NET) and .NET Framework parses only that spelling;
+        # Qt, Python and strtod read it too. MAVProxy's "nan" is accepted on read.
+        return "NaN"
     if not math.isfinite(value):
         raise ValueError(f"cannot write {value!r} to a WPL file")
     text = f"{value:.{decimals}f}"

@@ -185,6 +185,7 @@ BAD_WPLS: dict[str, tuple[str, str]] = {
     "current 2": (_wpl_line(2, 1, "2"), r":3: column 2 \(current\): expected 0 or 1"),
     "autocontinue 7": (_wpl_line(2, 11, "7"), r":3: column 12 \(autocontinue\): expected 0 or 1"),
     "underscore number": (_wpl_line(2, 10, "1_5"), r":3: column 11 .*expected a number"),
+    "signed nan": (_wpl_line(2, 7, "-nan"), r":3: column 8 \(param4\): expected a number"),
 }
 
 
