@@ -55,7 +55,7 @@ _ACCEPTED_FRAMES = GLOBAL_FRAMES | {MavFrame.MISSION}
 
 def _f(value: float, decimals: int) -> str:
     if math.isnan(value):
-        # Mission Planner writes "NaN" (.NET) and .NET Framework parses only that spelling;
+        # Mission Planner writes "NaN" (.NET); .NET Framework may not parse "nan" (unverified);
         # Qt, Python and strtod read it too. MAVProxy's "nan" is accepted on read.
         return "NaN"
     if not math.isfinite(value):
