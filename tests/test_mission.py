@@ -211,3 +211,19 @@ def test_waypoints_land_on_the_path_vertices(
         e, n, _ = geodetic_to_enu(e7_to_deg(it.x), e7_to_deg(it.y), s.origin.alt + 30.0, s.origin)
         # degE7 is 1.1 cm of latitude at most; less in longitude away from the equator.
         assert math.hypot(e - p[0], n - p[1]) < 0.012
+
+
+def test_mission_across_the_antimeridian_round_trips() -> None:
+    from mavmission.qgcplan import from_plan, to_plan
+    from mavmission.wpl import from_wpl, to_wpl
+
+    text = (
+        MAP.replace("FW", "ardupilot").replace("END", "land").replace("lon: 18.4", "lon: 179.9995")
+    )
+    s = parse_map(text, "dateline.yaml")
+    m = build_mission(s, PATH)
+    lons = [e7_to_deg(it.y) for it in m.items if it.frame != MavFrame.MISSION]
+    assert lons[0] > 179.999 and lons[-1] < -179.999  # start east of the line, goal west of it
+    assert all(-180 <= lon < 180 for lon in lons)
+    for back in (from_plan(to_plan(m), "d.plan"), from_wpl(to_wpl(m), "d.wpl")):
+        assert all(a.same_as(b) for a, b in zip(m.items, back.items, strict=True))
