@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from mavmission import __version__
 from mavmission.errors import MavmissionError
@@ -70,6 +71,87 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- planner
+
+
+def _nonneg_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
+def _pos_float(text: str) -> float:
+    value = _nonneg_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def _add_plan(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "plan",
+        help="plan a collision-free path through an obstacle map",
+        description=(
+            "Plan a path minimising length + turn_cost x turns. Exit 0 with a path, 3 when no "
+            "path exists or none was found (the reason says which), 2 on bad input."
+        ),
+    )
+    p.add_argument("map", metavar="MAP.yaml", help="obstacle map")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument(
+        "--algorithm", choices=("optimal", "seed"), default=None, help="override the map's"
+    )
+    p.add_argument(
+        "--turn-cost", type=_nonneg_float, default=None, metavar="X", help="cost of one turn"
+    )
+    p.add_argument(
+        "--time-limit", type=_pos_float, default=None, metavar="S", help="budget in seconds"
+    )
+    p.add_argument("--plot", metavar="FILE", default=None, help="draw the plan (.png or .svg)")
+    p.set_defaults(handler=_cmd_plan)
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    import json
+
+    from mavmission.errors import InputError, NoPathError
+    from mavmission.mapfile import load_map
+    from mavmission.planner import plan
+    from mavmission.problem import Problem
+
+    if args.plot is not None and not str(args.plot).lower().endswith((".png", ".svg")):
+        raise InputError(f"--plot {args.plot}: expected a file name ending in .png or .svg")
+    spec = load_map(args.map)
+    problem = Problem.from_map(spec, turn_cost=args.turn_cost, time_limit=args.time_limit)
+    algorithm = args.algorithm or spec.planner.algorithm
+    result = plan(problem, algorithm)
+    if args.plot is not None and result.found:
+        try:
+            from mavmission.plot import plot_plan  # type: ignore[import-not-found,unused-ignore]
+        except ImportError:
+            raise InputError(
+                "--plot: plotting is not available (mavmission.plot missing)"
+            ) from None
+        plot_plan(problem, result, args.plot, title=spec.name)
+    if args.json:
+        print(json.dumps(result.to_json(), allow_nan=False))
+        return EXIT_OK if result.found else EXIT_NO_PATH
+    if not result.found:
+        raise NoPathError(result.reason or result.status.value)
+    gap = f"{result.gap:.3f}" if result.lower_bound > 0 else "unknown"
+    print(
+        f"{args.map}: {result.algorithm}: {len(result.waypoints)} waypoints, "
+        f"{result.turns} turns, length {result.length:.2f} m, "
+        f"cost {result.cost:.2f} = {result.length:.2f} + {result.turns} x {problem.turn_cost:g}"
+    )
+    print(
+        f"  lower bound {result.lower_bound:.2f} (gap {gap}), {result.status.value} "
+        f"in {result.time_s:.2f} s" + (f", plot: {args.plot}" if args.plot else "")
+    )
+    return EXIT_OK
 
 
 # --------------------------------------------------------------------------- mission files
@@ -141,6 +223,343 @@ def _cmd_show(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- link
 
 
+def _add_link_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--signing-key",
+        metavar="FILE",
+        help="MAVLink 2 signing key: 64 hex digits, or a passphrase (hashed with SHA-256 "
+        "as MAVProxy does)",
+    )
+    p.add_argument("--target-system", type=int, metavar="N", help="vehicle system id")
+    p.add_argument("--target-component", type=int, metavar="N", help="vehicle component id")
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="seconds to wait for the vehicle heartbeat, and without progress during a "
+        "transfer, before giving up (default 10)",
+    )
+
+
+def _add_upload(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "upload",
+        help="upload a .plan or .waypoints file to a vehicle and verify it",
+        description="Upload the mission (and fence and rally) of FILE over the MAVLink "
+        "mission protocol, then read it back and compare. Exit 4 on link failures.",
+    )
+    p.add_argument("file", metavar="FILE", help="mission file (.plan or .waypoints)")
+    p.add_argument(
+        "url", metavar="URL", help="udpin:HOST:PORT, udpout:, tcp:, tcpin: or DEVICE[,BAUD]"
+    )
+    p.add_argument("--no-verify", action="store_true", help="skip the read-back check")
+    _add_link_options(p)
+    p.set_defaults(handler=_cmd_upload)
+
+
+def _add_download(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "download",
+        help="download the vehicle's mission to a .plan or .waypoints file",
+        description="Download the mission, fence and rally lists and write them to FILE.",
+    )
+    p.add_argument(
+        "url", metavar="URL", help="udpin:HOST:PORT, udpout:, tcp:, tcpin: or DEVICE[,BAUD]"
+    )
+    p.add_argument("-o", "--output", required=True, metavar="FILE", help=".plan or .waypoints")
+    _add_link_options(p)
+    p.set_defaults(handler=_cmd_download)
+
+
+def _add_clear(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "clear",
+        help="clear the vehicle's mission, fence and rally lists",
+        description="Send MISSION_CLEAR_ALL (all lists) and wait for the vehicle's ACK.",
+    )
+    p.add_argument(
+        "url", metavar="URL", help="udpin:HOST:PORT, udpout:, tcp:, tcpin: or DEVICE[,BAUD]"
+    )
+    _add_link_options(p)
+    p.set_defaults(handler=_cmd_clear)
+
+
+def _link_setup(args: argparse.Namespace) -> tuple[Any, Any]:
+    """Validate URL, key and timeout before any socket opens (bad input exits 2)."""
+    from mavmission.errors import InputError
+    from mavmission.link import load_signing_key, parse_url
+    from mavmission.protocol import Timing
+
+    parse_url(args.url)
+    if not args.timeout > 0:
+        raise InputError(f"--timeout must be positive (got {args.timeout})")
+    for name in ("target_system", "target_component"):
+        value = getattr(args, name)
+        if value is not None and not 1 <= value <= 255:
+            raise InputError(f"--{name.replace('_', '-')} must be 1-255 (got {value})")
+    key = load_signing_key(args.signing_key) if args.signing_key else None
+    return key, Timing(silence_s=args.timeout)
+
+
+class _ProgressView:
+    """Renders the library's progress callback: a rich bar on a TTY, plain lines otherwise."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self._bar: Any = None
+        self._task: Any = None
+        self._phase = ""
+        self._last_tenth = -1
+
+    def __call__(self, phase: str, done: int, total: int) -> None:
+        if phase != self._phase:
+            self.close()
+            self._phase, self._last_tenth = phase, -1
+            if self.tty:
+                from rich.progress import Progress
+
+                self._bar = Progress(transient=False, console=None)
+                self._bar.start()
+                self._task = self._bar.add_task(phase, total=max(total, 1))
+        if self._bar is not None:
+            self._bar.update(self._task, completed=done, total=max(total, 1))
+            return
+        tenth = 10 if total == 0 else (10 * done) // total
+        if tenth != self._last_tenth:
+            self._last_tenth = tenth
+            sys.stderr.write(f"mavmission: {phase}: {done}/{total}\n")
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
+
+
+def _cmd_upload(args: argparse.Namespace) -> int:
+    from mavmission.link import connect, upload_mission
+    from mavmission.missionfile import read_mission_file
+    from mavmission.protocol import type_name
+
+    mission = read_mission_file(args.file)  # bad files fail before any socket opens
+    key, timing = _link_setup(args)
+    view = _ProgressView()
+    try:
+        with connect(
+            args.url,
+            signing_key=key,
+            heartbeat_timeout_s=args.timeout,
+            target_system=args.target_system,
+            target_component=args.target_component,
+        ) as conn:
+            if conn.firmware != mission.firmware:
+                # Re-read for the vehicle's flavour: home at seq 0 on ArduPilot only.
+                mission = read_mission_file(args.file, firmware=conn.firmware)
+            report = upload_mission(
+                conn, mission, verify=not args.no_verify, timing=timing, progress=view
+            )
+    finally:
+        view.close()
+    lists = ", ".join(f"{r.count} {type_name(r.mission_type)}" for r in report.lists)
+    check = "verified by read-back" if all(r.verified for r in report.lists) else "not verified"
+    print(
+        f"uploaded {lists} items to system {report.target_system} ({report.firmware}) on "
+        f"{report.url}: {check} ({report.seconds:.2f} s)"
+    )
+    for r in report.lists:
+        if r.ack_lost:
+            print(
+                f"note: the final MISSION_ACK for the {type_name(r.mission_type)} list was lost; "
+                "the read-back matched, so the upload is complete"
+            )
+    for text in report.statustext:
+        print(f"vehicle: {text}")
+    return EXIT_OK
+
+
+def _cmd_download(args: argparse.Namespace) -> int:
+    from mavmission.link import connect, download_mission
+    from mavmission.missionfile import file_kind, lost_in, write_mission_file
+
+    file_kind(args.output)  # an unknown suffix fails before any socket opens
+    key, timing = _link_setup(args)
+    view = _ProgressView()
+    try:
+        with connect(
+            args.url,
+            signing_key=key,
+            heartbeat_timeout_s=args.timeout,
+            target_system=args.target_system,
+            target_component=args.target_component,
+        ) as conn:
+            mission = download_mission(conn, timing=timing, progress=view)
+    finally:
+        view.close()
+    write_mission_file(args.output, mission)
+    for note in (*mission.warnings, *lost_in(args.output, mission)):
+        print(f"note: {note}")
+    print(
+        f"downloaded {len(mission.items)} mission, {len(mission.fence)} fence, "
+        f"{len(mission.rally)} rally items ({mission.firmware}) to {args.output}"
+    )
+    return EXIT_OK
+
+
+def _cmd_clear(args: argparse.Namespace) -> int:
+    from mavmission.link import clear_mission, connect
+
+    key, timing = _link_setup(args)
+    with connect(
+        args.url,
+        signing_key=key,
+        heartbeat_timeout_s=args.timeout,
+        target_system=args.target_system,
+        target_component=args.target_component,
+    ) as conn:
+        clear_mission(conn, timing=timing)
+    print(f"cleared mission, fence and rally on system {conn.target_system} ({args.url})")
+    return EXIT_OK
+
+
+def _add_fake_autopilot(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "fake-autopilot",
+        help="run a loopback fake autopilot (PX4 or ArduPilot mission protocol) for tests",
+        description=(
+            "Run a fake autopilot on 127.0.0.1 that speaks the vehicle side of the MAVLink "
+            "mission protocol (mission, fence, rally), with seeded fault injection. Prints "
+            "one 'listening on ...' line when ready. See docs/fake-autopilot.md."
+        ),
+    )
+    p.add_argument(
+        "url",
+        metavar="URL",
+        help="udpin:127.0.0.1:PORT (listen; 0 = free port), udpout:127.0.0.1:PORT (send "
+        "first, like PX4 SITL) or tcpin:127.0.0.1:PORT",
+    )
+    p.add_argument("--flavour", choices=["px4", "ardupilot"], default="px4")
+    p.add_argument("--sysid", type=int, default=1, metavar="N", help="system id (default 1)")
+    p.add_argument(
+        "--capacity",
+        type=int,
+        metavar="N",
+        help="mission items the vehicle can hold (default PX4 65534, ArduPilot 724 incl. home)",
+    )
+    p.add_argument("--fence-capacity", type=int, default=64, metavar="N")
+    p.add_argument("--rally-capacity", type=int, default=32, metavar="N")
+    faults = p.add_argument_group("fault injection (both directions, seeded)")
+    faults.add_argument("--loss", type=float, default=0.0, metavar="P", help="drop probability")
+    faults.add_argument("--dup", type=float, default=0.0, metavar="P", help="duplicate prob.")
+    faults.add_argument("--reorder", type=float, default=0.0, metavar="P", help="reorder prob.")
+    faults.add_argument("--delay-ms", type=float, default=0.0, metavar="D", help="fixed delay")
+    faults.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument(
+        "--signing-key",
+        metavar="FILE",
+        help="MAVLink 2 signing: 64 hex digits or a passphrase (SHA-256, like MAVProxy); "
+        "unsigned packets are dropped",
+    )
+    p.add_argument("--store", metavar="FILE.json", help="save what the vehicle holds (atomic)")
+    p.add_argument("--timeout", type=float, metavar="S", help="stop by itself after S seconds")
+    hooks = p.add_argument_group("test hooks")
+    hooks.add_argument(
+        "--silent-after", type=int, metavar="K", help="stop answering after storing item K"
+    )
+    hooks.add_argument(
+        "--nack", metavar="RESULT", help="answer MISSION_COUNT with this MAV_MISSION_RESULT"
+    )
+    hooks.add_argument(
+        "--nack-seq", type=int, metavar="K", help="with --nack: NACK item K instead of COUNT"
+    )
+    hooks.add_argument(
+        "--early-ack", action="store_true", help="ACK ACCEPTED after half of the items"
+    )
+    hooks.add_argument(
+        "--unsupported-command",
+        type=int,
+        action="append",
+        default=[],
+        metavar="N",
+        help="refuse items with MAV_CMD N (MAV_MISSION_UNSUPPORTED); repeatable",
+    )
+    hooks.add_argument("--retry-interval", type=float, metavar="S", help="re-request interval")
+    hooks.add_argument("--max-retries", type=int, metavar="N", help="re-requests before giving up")
+    p.set_defaults(handler=_cmd_fake_autopilot)
+
+
+def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
+    import signal
+
+    from mavmission.errors import InputError
+    from mavmission.fakeautopilot import FakeAutopilot, load_signing_key, parse_fake_url
+    from mavmission.vehicle import mission_result_code
+
+    parse_fake_url(args.url)
+    for name in ("loss", "dup", "reorder"):
+        value = getattr(args, name)
+        if not 0.0 <= value <= 1.0:
+            raise InputError(f"--{name}: must be a probability in 0..1 (got {value})")
+    checks = [
+        ("--sysid", args.sysid, 1, 255),
+        ("--capacity", args.capacity, 0, 65535),
+        ("--fence-capacity", args.fence_capacity, 0, 65535),
+        ("--rally-capacity", args.rally_capacity, 0, 65535),
+    ]
+    for flag, value, low, high in checks:
+        if value is not None and not low <= value <= high:
+            raise InputError(f"{flag}: must be {low}..{high} (got {value})")
+    if args.delay_ms < 0:
+        raise InputError(f"--delay-ms: must be >= 0 (got {args.delay_ms})")
+    if args.timeout is not None and args.timeout <= 0:
+        raise InputError(f"--timeout: must be > 0 seconds (got {args.timeout})")
+    nack = None
+    if args.nack is not None:
+        try:
+            nack = mission_result_code(args.nack)
+        except ValueError as exc:
+            raise InputError(f"--nack: {exc}") from None
+    elif args.nack_seq is not None:
+        raise InputError("--nack-seq: needs --nack RESULT")
+    key = load_signing_key(args.signing_key) if args.signing_key else None
+    fake = FakeAutopilot(
+        flavour=args.flavour,
+        sysid=args.sysid,
+        capacity=args.capacity,
+        fence_capacity=args.fence_capacity,
+        rally_capacity=args.rally_capacity,
+        loss=args.loss,
+        dup=args.dup,
+        reorder=args.reorder,
+        delay_ms=args.delay_ms,
+        seed=args.seed,
+        signing_key=key,
+        store=args.store,
+        timeout_s=args.timeout,
+        silent_after=args.silent_after,
+        nack=nack,
+        nack_seq=args.nack_seq,
+        early_ack=args.early_ack,
+        unsupported_commands=args.unsupported_command,
+        retry_interval_s=args.retry_interval,
+        max_retries=args.max_retries,
+    )
+    try:
+        where = fake.start(args.url)
+    except OSError as exc:
+        raise InputError(f"fake-autopilot {args.url}: cannot open socket: {exc}") from None
+    previous = signal.signal(signal.SIGTERM, lambda *_: fake.request_stop())
+    try:
+        print(f"listening on {where} (client: {fake.url_for_client})", flush=True)
+        while not fake.wait(0.5):
+            pass
+    finally:
+        fake.stop()
+        signal.signal(signal.SIGTERM, previous)
+    if fake.error is not None:
+        raise fake.error
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- pipeline
 
 
@@ -148,8 +567,13 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_validate,
+    _add_plan,
     _add_convert,
     _add_show,
+    _add_upload,
+    _add_download,
+    _add_clear,
+    _add_fake_autopilot,
 ]
 
 

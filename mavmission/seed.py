@@ -40,8 +40,12 @@ _MIN_STEP_M = 1e-4
 _SAME_POINT_M = 1e-6
 #: Points sampled on ray 1 and on ray 2 by the refining step (the thesis's "incremental step").
 REFINE_SAMPLES = 48
-#: The refining step stops early when this share of the budget is used (it needs no more).
+#: The depth-first search stops at this share of the time budget, leaving the rest for refining.
 _DFS_SHARE = 0.9
+#: ... and the refining step stops at this share (the final check and result need the rest).
+_REFINE_SHARE = 0.97
+#: At most this many fixed rays per node, whatever the step (memory stays bounded).
+_MAX_RAYS = 20_000
 #: Tangent-cone generators per sphere in 3D, evenly spaced; two lie in the point-centre-goal plane.
 _CONE_RAYS = 8
 
@@ -151,13 +155,15 @@ def plan_seed(problem: Problem) -> PlanResult:
             PlanStatus.EXHAUSTED,
             f"depth-limited search finished without reaching the goal within "
             f"{problem.max_depth} turning points ({problem.ray_step_deg:g} deg rays plus tangent "
-            "rays); this is not a proof that no path exists",
+            f"rays{_turn_note(problem)}); this is not a proof that no path exists",
             complete=True,
             stats=stats,
         )
 
+    stats["search_s"] = time.perf_counter() - t0
     unrefined = [tuple(float(v) for v in p) for p in s.best_path]
-    refined = _refine(s, t0 + problem.time_limit)
+    refined = _refine(s, t0 + _REFINE_SHARE * problem.time_limit)
+    stats["refine_s"] = time.perf_counter() - t0 - stats["search_s"]
     waypoints = unrefined
     unrefined_cost = path_cost(unrefined, problem.turn_cost)
     stats["unrefined_cost"] = unrefined_cost
@@ -187,6 +193,12 @@ def plan_seed(problem: Problem) -> PlanResult:
         complete=True,
         stats=stats,
     )
+
+
+def _turn_note(problem: Problem) -> str:
+    if problem.max_turn_deg is None:
+        return ""
+    return f", turns of at most {problem.max_turn_deg:g} deg"
 
 
 def as_valid(problem: Problem, waypoints: list[Point]) -> tuple[Point, ...] | None:
@@ -220,10 +232,12 @@ def _dfs(s: _Search, path: list[np.ndarray], rays: list[_Ray], g: float) -> None
         return
     points, steps, dirs, free_len, f = _children(s, p, prev, g)
     depth = len(path)  # turning points on the path of each child
-    block = 64
+    block = 256
     for lo in range(0, len(f), block):
         if f[lo] >= s.best_cost:
             break
+        if time.perf_counter() > s.deadline:
+            raise _Timeout
         # The goal-heading ray of each child, tested for a block at once: when it reaches
         # the goal, any detour from that child has more length (triangle inequality) and
         # more turns, so the child is a leaf and its path cost is exactly f.
@@ -250,8 +264,17 @@ def _dfs(s: _Search, path: list[np.ndarray], rays: list[_Ray], g: float) -> None
 
 
 def _goal_free(s: _Search, points: np.ndarray) -> np.ndarray:
-    """For each point: the straight segment to the goal is free (the goal-heading ray)."""
-    return _segments_clear(s, points, np.broadcast_to(s.goal, points.shape))
+    """For each point: the straight segment to the goal is free (the goal-heading ray).
+
+    Walked backwards, from the goal toward every point at once: one origin, so the
+    nearest-first ray walk applies (much faster than testing each segment against all N).
+    """
+    rel = points - s.goal
+    dist = np.sqrt((rel**2).sum(axis=1))
+    safe = np.where(dist > 0, dist, 1.0)
+    free = walk_rays(s.centers, s.radii, s.goal, rel / safe[:, None], s.lo, s.hi)
+    out: np.ndarray = (dist == 0) | (free >= dist - 1e-9)
+    return out
 
 
 def _record(s: _Search, path: list[np.ndarray], rays: list[_Ray], cost: float) -> None:
@@ -260,8 +283,11 @@ def _record(s: _Search, path: list[np.ndarray], rays: list[_Ray], cost: float) -
         return
     p = path[-1]
     dist = float(np.linalg.norm(s.goal - p))
-    d = (s.goal - p) / dist
-    free = float(walk_rays(s.centers, s.radii, p, d[None, :], s.lo, s.hi)[0])
+    if dist == 0.0:  # start == goal
+        d, free = np.zeros_like(p), 0.0
+    else:
+        d = (s.goal - p) / dist
+        free = float(walk_rays(s.centers, s.radii, p, d[None, :], s.lo, s.hi)[0])
     s.best_cost = cost
     s.best_path = [*path, s.goal.copy()]
     s.best_rays = [*rays, _Ray(p, d, max(free, dist))]
@@ -365,34 +391,34 @@ def _refine(s: _Search, deadline: float) -> list[Point] | None:
     leg2g = np.linalg.norm(p2 - goal, axis=1)
     turns = (a > 0)[:, None].astype(float) + (leg2g > 0)[None, :]
     cost = a[:, None] + leg12 + leg2g[None, :] + s.problem.turn_cost * turns
-    order = np.argsort(cost, axis=None, kind="stable")
-    order = order[cost.ravel()[order] < s.best_cost - 1e-9]
-    if len(order) == 0:
-        return None
-    p2_ok = _segments_clear(s, p2, np.broadcast_to(goal, p2.shape))
-    batch = 256
-    for lo in range(0, len(order), batch):
+    useful = cost < s.best_cost - 1e-9
+    useful &= _goal_free(s, p2)[None, :] & (leg12 > _MIN_STEP_M)
+    # P1 -> P2 free: one ray walk per P1 toward all of its useful P2 (nearest-first walk).
+    for i in np.nonzero(useful.any(axis=1))[0]:
         if time.perf_counter() > deadline:
             return None
-        idx = order[lo : lo + batch]
+        js = np.nonzero(useful[i])[0]
+        rel = p2[js] - p1[i]
+        free = walk_rays(s.centers, s.radii, p1[i], rel / leg12[i, js][:, None], s.lo, s.hi)
+        useful[i, js] = free >= leg12[i, js] - 1e-9
+    cost = np.where(useful, cost, np.inf)
+    for idx in np.argsort(cost, axis=None, kind="stable"):
         i, j = np.unravel_index(idx, cost.shape)
-        sel = p2_ok[j] & (leg12[i, j] > _MIN_STEP_M)
-        i, j = i[sel], j[sel]
-        if len(i) == 0:
+        if not math.isfinite(cost[i, j]):
+            break
+        cand = [start]
+        if a[i] > 0:
+            cand.append(p1[i])
+        cand.append(p2[j])
+        if leg2g[j] > 0:
+            cand.append(goal)
+        if s.cos_max_turn is not None and not _turns_ok(s, cand):
             continue
-        ok = _segments_clear(s, p1[i], p2[j])
-        for k in np.nonzero(ok)[0]:
-            cand = [start]
-            if a[i[k]] > 0:
-                cand.append(p1[i[k]])
-            cand.append(p2[j[k]])
-            if leg2g[j[k]] > 0:
-                cand.append(goal)
-            if s.cos_max_turn is not None and not _turns_ok(s, cand):
-                continue
-            pts = [tuple(float(v) for v in q) for q in cand]
-            if as_valid(s.problem, pts) is not None:
-                return pts
+        pts = [tuple(float(v) for v in q) for q in cand]
+        if as_valid(s.problem, pts) is not None:
+            return pts
+        if time.perf_counter() > deadline:
+            break
     return None
 
 
@@ -413,26 +439,6 @@ def _turns_ok(s: _Search, pts: list[np.ndarray]) -> bool:
     return True
 
 
-def _segments_clear(s: _Search, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """For each segment a[k]-b[k]: clear of every obstacle by ``_SEGMENT_MARGIN``."""
-    m = len(a)
-    out = np.ones(m, bool)
-    if len(s.radii) == 0 or m == 0:
-        return out
-    chunk = max(1, 2_000_000 // len(s.radii))
-    for lo in range(0, m, chunk):
-        aa, bb = a[lo : lo + chunk], b[lo : lo + chunk]
-        d = bb - aa
-        dd = (d**2).sum(axis=1)
-        rel = s.centers[None, :, :] - aa[:, None, :]
-        t = np.einsum("mnk,mk->mn", rel, d) / np.where(dd > 0, dd, 1.0)[:, None]
-        t = np.clip(t, 0.0, 1.0)
-        diff = rel - t[:, :, None] * d[:, None, :]
-        gap = np.sqrt((diff**2).sum(axis=2)) - s.radii[None, :]
-        out[lo : lo + chunk] = gap.min(axis=1) >= _SEGMENT_MARGIN
-    return out
-
-
 # --------------------------------------------------------------------------- rays
 
 
@@ -444,11 +450,11 @@ def direction_set(dim: int, step_deg: float, heading: np.ndarray | None = None) 
     """
     step = math.radians(step_deg)
     if dim == 2:
-        n = max(3, round(2.0 * math.pi / step))
+        n = min(_MAX_RAYS, max(3, round(2.0 * math.pi / step)))
         base = 0.0 if heading is None else math.atan2(float(heading[1]), float(heading[0]))
         ang = base + np.arange(n) * (2.0 * math.pi / n)
         return np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    n = max(8, round(4.0 * math.pi / step**2))
+    n = min(_MAX_RAYS, max(8, round(4.0 * math.pi / step**2)))
     k = np.arange(n) + 0.5
     z = 1.0 - 2.0 * k / n
     phi = math.pi * (3.0 - math.sqrt(5.0)) * k
@@ -488,7 +494,7 @@ def walk_rays(
     surface = np.sqrt(dist2) - r_hit
     order = np.argsort(surface, kind="stable")
     active = np.arange(len(dirs))
-    pos, size = 0, 64
+    pos, size = 0, 16
     while pos < n and len(active):
         idx = order[pos : pos + size]
         active = active[t[active] > surface[idx[0]]]
