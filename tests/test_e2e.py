@@ -363,6 +363,11 @@ def test_json_is_one_object_with_the_documented_keys(tmp_path: Path) -> None:
     assert path[0] == [0.0, 0.0] and path[-1] == [420.0, 260.0]  # demo start and goal
     length = sum(math.dist(a, b) for a, b in itertools.pairwise(path))
     assert math.isclose(length, report["length"], rel_tol=1e-9)
+    bends = sum(
+        abs((b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])) > 1e-9
+        for a, b, c in zip(path, path[1:], path[2:], strict=False)
+    )
+    assert report["turns"] == bends
     upload = report["upload"]
     for key in ("url", "target_system", "firmware", "items", "verified", "seconds"):
         assert key in upload, key
