@@ -11,9 +11,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import threading
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +33,7 @@ from tests.e2e_kit import (
     run_cli,
     store_lists,
 )
+from tests.mavsdk_kit import MavsdkServer, mission_raw_server
 
 FAKE_LIFETIME_S = 45.0  # the fake stops by itself even if a test dies
 MAPS = {"px4": DEMO, "ardupilot": ORCHARD}
@@ -272,38 +271,15 @@ def test_exit_4_unsigned_against_signed_vehicle_over_udp(tmp_path: Path) -> None
 # --------------------------------------------------------------------------- MAVSDK's vehicle
 
 
-@dataclass
-class MavsdkVehicle:
-    port: int
-    plans: list[Any] = field(default_factory=list)
-    arrived: threading.Event = field(default_factory=threading.Event)
-
-
 @pytest.fixture
-def mavsdk_vehicle() -> Iterator[MavsdkVehicle]:
-    mavsdk = pytest.importorskip("mavsdk")
-    from mavsdk.plugins.mission_raw_server import MissionRawServer
-
-    cfg = mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.AUTOPILOT)
-    sdk = mavsdk.Mavsdk(cfg)
-    vehicle = MavsdkVehicle(free_udp_port())
-    assert sdk.add_any_connection(f"udpin://127.0.0.1:{vehicle.port}") == 0
-    plugin = MissionRawServer(sdk.server_component())
-
-    def on_mission(result: Any, plan: Any, _ud: Any) -> None:
-        vehicle.plans.append((int(result), plan))
-        vehicle.arrived.set()
-
-    plugin.subscribe_incoming_mission(on_mission)
-    try:
+def mavsdk_vehicle() -> Iterator[MavsdkServer]:
+    pytest.importorskip("mavsdk")
+    with mission_raw_server() as vehicle:
         yield vehicle
-    finally:
-        plugin.destroy()
-        sdk.destroy()
 
 
 def test_main_job_against_mavsdk_mission_raw_server(
-    tmp_path: Path, mavsdk_vehicle: MavsdkVehicle
+    tmp_path: Path, mavsdk_vehicle: MavsdkServer
 ) -> None:
     plan = tmp_path / "mission.plan"
     # MAVSDK's server takes mission lists only; it listens, so we send first (udpout).

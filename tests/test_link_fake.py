@@ -22,6 +22,7 @@ from mavmission.items import Mission, MissionItem, MissionType
 from mavmission.link import connect, upload_mission
 from mavmission.missionfile import read_mission_file, write_mission_file
 from mavmission.protocol import ProtocolError, Timing
+from tests.e2e_kit import free_udp_port
 
 TIMEOUT_S = 120.0
 QUICK = Timing(silence_s=1.5, final_ack_s=0.5)
@@ -234,14 +235,8 @@ def test_signed_vehicle_and_signed_client_upload(tmp_path: Path) -> None:
 # --------------------------------------------------------------------------- hostile link
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 def test_garbage_truncated_frames_and_other_systems_do_not_disturb_an_upload() -> None:
-    port = free_port()
+    port = free_udp_port()
     stranger = mavlink2.MAVLink(None, srcSystem=7, srcComponent=1)
     bogus = [
         b"\xfd\x20garbage",

@@ -7,52 +7,21 @@ udpout and our GCS heartbeat goes first.
 from __future__ import annotations
 
 import math
-import socket
-import threading
 from collections.abc import Iterator
-from dataclasses import dataclass, field
-from typing import Any
 
 import pytest
 
 from mavmission.items import Mission, MissionItem
 from mavmission.link import connect, download_mission, upload_mission
+from tests.mavsdk_kit import MavsdkServer, mission_raw_server
 
 mavsdk = pytest.importorskip("mavsdk")
-from mavsdk.plugins.mission_raw_server import MissionRawServer  # noqa: E402
-
-
-def free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-@dataclass
-class Server:
-    port: int
-    plans: list[Any] = field(default_factory=list)
-    arrived: threading.Event = field(default_factory=threading.Event)
 
 
 @pytest.fixture
-def mavsdk_server() -> Iterator[Server]:
-    cfg = mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.AUTOPILOT)
-    sdk = mavsdk.Mavsdk(cfg)
-    server = Server(free_udp_port())
-    assert sdk.add_any_connection(f"udpin://127.0.0.1:{server.port}") == 0
-    plugin = MissionRawServer(sdk.server_component())
-
-    def on_mission(result: Any, plan: Any, _ud: Any) -> None:
-        server.plans.append((int(result), plan))
-        server.arrived.set()
-
-    plugin.subscribe_incoming_mission(on_mission)
-    try:
+def mavsdk_server() -> Iterator[MavsdkServer]:
+    with mission_raw_server() as server:
         yield server
-    finally:
-        plugin.destroy()
-        sdk.destroy()
 
 
 def waypoints(n: int) -> tuple[MissionItem, ...]:
@@ -72,7 +41,7 @@ def waypoints(n: int) -> tuple[MissionItem, ...]:
     )
 
 
-def test_upload_to_mavsdk_server_delivers_our_items_exactly(mavsdk_server: Server) -> None:
+def test_upload_to_mavsdk_server_delivers_our_items_exactly(mavsdk_server: MavsdkServer) -> None:
     sent = waypoints(25)
     with connect(f"udpout:127.0.0.1:{mavsdk_server.port}", heartbeat_timeout_s=10) as conn:
         report = upload_mission(conn, Mission("px4", sent), statustext_window_s=0)
@@ -94,7 +63,7 @@ def test_upload_to_mavsdk_server_delivers_our_items_exactly(mavsdk_server: Serve
     assert report.target_system == 1
 
 
-def test_download_from_mavsdk_server_returns_what_it_holds(mavsdk_server: Server) -> None:
+def test_download_from_mavsdk_server_returns_what_it_holds(mavsdk_server: MavsdkServer) -> None:
     sent = waypoints(7)
     with connect(f"udpout:127.0.0.1:{mavsdk_server.port}", heartbeat_timeout_s=10) as conn:
         upload_mission(conn, Mission("px4", sent), verify=False, statustext_window_s=0)
@@ -103,7 +72,7 @@ def test_download_from_mavsdk_server_returns_what_it_holds(mavsdk_server: Server
     assert all(a.same_as(b, z_tol=1e-5) for a, b in zip(sent, got.items, strict=True))
 
 
-def test_upload_reports_progress_to_the_callback(mavsdk_server: Server) -> None:
+def test_upload_reports_progress_to_the_callback(mavsdk_server: MavsdkServer) -> None:
     seen: list[tuple[str, int, int]] = []
     with connect(f"udpout:127.0.0.1:{mavsdk_server.port}", heartbeat_timeout_s=10) as conn:
         upload_mission(
@@ -118,7 +87,7 @@ def test_upload_reports_progress_to_the_callback(mavsdk_server: Server) -> None:
     assert ("verify mission", 5, 5) in seen
 
 
-def test_upload_to_mavsdk_server_through_10pct_loss_completes(mavsdk_server: Server) -> None:
+def test_upload_to_mavsdk_server_through_10pct_loss_completes(mavsdk_server: MavsdkServer) -> None:
     """MAVSDK's server restarts its re-request timer on every item it receives; our quiet
     waits let it ask again (its own client fails this at 10 % loss, PROTOCOL/issue 5)."""
     from mavmission.faults import FaultSpec, UdpRelay
