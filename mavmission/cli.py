@@ -536,7 +536,8 @@ def _add_plan(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--fence",
         action=argparse.BooleanOptionalAction,
         default=True,
-        help="geofence from the obstacles and bounds (default: on)",
+        help="geofence from the obstacles and bounds (default: on); with --no-fence a fence "
+        "already on the vehicle stays: `mavmission clear URL` removes it",
     )
     p.add_argument(
         "--altitude-frame",
