@@ -83,7 +83,7 @@ def plot_title(problem: Problem, result: PlanResult) -> str:
     gap = f", gap x{result.gap:.3f}" if math.isfinite(result.gap) else ""
     return (
         f"{result.algorithm}: cost {result.cost:.2f} = length {result.length:.2f} + "
-        f"{result.turns} turns x {result.turn_cost:g}\n"
+        f"{result.turns} {'turn' if result.turns == 1 else 'turns'} x {result.turn_cost:g}\n"
         f"lower bound {lb}{gap}; {result.status.value} in {result.time_s:.2f} s"
     )
 

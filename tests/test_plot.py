@@ -108,7 +108,7 @@ def test_no_path_result_is_drawn(tmp_path: Path) -> None:
 def test_title_breakdown() -> None:
     title = plot_title(problem_2d(), result_2d())
     r = result_2d()
-    assert f"cost {r.cost:.2f} = length {r.length:.2f} + 1 turns x 10" in title
+    assert f"cost {r.cost:.2f} = length {r.length:.2f} + 1 turn x 10" in title
     assert "lower bound 110.00" in title and f"gap x{r.gap:.3f}" in title
 
 
