@@ -8,7 +8,27 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
+from mavmission.items import MissionItem
 from tests.e2e_kit import free_udp_port
+
+
+def from_sdk(item: Any) -> MissionItem:
+    """Our MissionItem from MAVSDK's mission_raw MissionItem (the same wire fields)."""
+    return MissionItem(
+        seq=item.seq,
+        frame=item.frame,
+        command=item.command,
+        current=item.current,
+        autocontinue=item.autocontinue,
+        param1=item.param1,
+        param2=item.param2,
+        param3=item.param3,
+        param4=item.param4,
+        x=item.x,
+        y=item.y,
+        z=item.z,
+        mission_type=item.mission_type,
+    )
 
 
 @dataclass

@@ -18,7 +18,6 @@ from typing import Any
 import pytest
 
 from mavmission.fakeautopilot import spawn_fake_autopilot
-from mavmission.items import MissionItem
 from tests.e2e_kit import (
     CMD_TAKEOFF,
     DEMO,
@@ -33,7 +32,7 @@ from tests.e2e_kit import (
     run_cli,
     store_lists,
 )
-from tests.mavsdk_kit import MavsdkServer, mission_raw_server
+from tests.mavsdk_kit import MavsdkServer, from_sdk, mission_raw_server
 
 FAKE_LIFETIME_S = 45.0  # the fake stops by itself even if a test dies
 MAPS = {"px4": DEMO, "ardupilot": ORCHARD}
@@ -294,14 +293,7 @@ def test_main_job_against_mavsdk_mission_raw_server(
     assert mavsdk_vehicle.arrived.wait(5)
     result, received = mavsdk_vehicle.plans[-1]
     assert result == 1  # MissionRawServerResult.SUCCESS
-    got = [
-        MissionItem(
-            seq=m.seq, frame=m.frame, command=m.command, current=m.current,
-            autocontinue=m.autocontinue, param1=m.param1, param2=m.param2, param3=m.param3,
-            param4=m.param4, x=m.x, y=m.y, z=m.z, mission_type=m.mission_type,
-        )
-        for m in received.mission_items
-    ]  # fmt: skip
+    got = [from_sdk(m) for m in received.mission_items]
     mission, _ = plan_lists(plan)
     expected = mission
     assert report["upload"]["firmware"] == "px4"  # MAVSDK's heartbeat: no home at seq 0

@@ -15,6 +15,7 @@ import pytest
 from mavmission.fakeautopilot import FakeAutopilot
 from mavmission.items import MissionItem, MissionType
 from tests.mavgcs import same, waypoint
+from tests.mavsdk_kit import from_sdk
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk.plugins.mission_raw import (  # noqa: E402
@@ -31,24 +32,6 @@ TIMEOUT_S = 60.0
 
 def to_sdk(item: MissionItem) -> Any:
     return SdkItem(
-        seq=item.seq,
-        frame=item.frame,
-        command=item.command,
-        current=item.current,
-        autocontinue=item.autocontinue,
-        param1=item.param1,
-        param2=item.param2,
-        param3=item.param3,
-        param4=item.param4,
-        x=item.x,
-        y=item.y,
-        z=item.z,
-        mission_type=item.mission_type,
-    )
-
-
-def from_sdk(item: Any) -> MissionItem:
-    return MissionItem(
         seq=item.seq,
         frame=item.frame,
         command=item.command,

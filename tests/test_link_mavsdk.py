@@ -13,7 +13,7 @@ import pytest
 
 from mavmission.items import Mission, MissionItem
 from mavmission.link import connect, download_mission, upload_mission
-from tests.mavsdk_kit import MavsdkServer, mission_raw_server
+from tests.mavsdk_kit import MavsdkServer, from_sdk, mission_raw_server
 
 mavsdk = pytest.importorskip("mavsdk")
 
@@ -48,14 +48,7 @@ def test_upload_to_mavsdk_server_delivers_our_items_exactly(mavsdk_server: Mavsd
     assert mavsdk_server.arrived.wait(5)
     result, plan = mavsdk_server.plans[-1]
     assert result == 1  # MissionRawServerResult.SUCCESS
-    got = [
-        MissionItem(
-            seq=m.seq, frame=m.frame, command=m.command, current=m.current,
-            autocontinue=m.autocontinue, param1=m.param1, param2=m.param2, param3=m.param3,
-            param4=m.param4, x=m.x, y=m.y, z=m.z, mission_type=m.mission_type,
-        )
-        for m in plan.mission_items
-    ]  # fmt: skip
+    got = [from_sdk(m) for m in plan.mission_items]
     assert len(got) == len(sent)
     for a, b in zip(sent, got, strict=True):
         assert a.same_as(b, z_tol=1e-5), a.differences(b)
