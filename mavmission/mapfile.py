@@ -154,9 +154,13 @@ class MapSpec:
             return np.zeros((0, self.dim))
         return np.array([o.center for o in self.obstacles], dtype=float)
 
+    def radii(self) -> np.ndarray:
+        """Obstacle radii as written in the map, as an (N,) float array."""
+        return np.array([o.radius for o in self.obstacles], dtype=float)
+
     def inflated_radii(self) -> np.ndarray:
         """Obstacle radii plus inflation, as an (N,) float array."""
-        return np.array([o.radius for o in self.obstacles], dtype=float) + self.inflation
+        return self.radii() + self.inflation
 
     def start_goal_distance(self) -> float:
         return math.dist(self.start, self.goal)

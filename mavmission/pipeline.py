@@ -10,19 +10,19 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mavmission.errors import MissionFileError, NoPathError
-from mavmission.items import Mission, MissionType
+from mavmission.items import Mission
 from mavmission.mapfile import MapSpec
 from mavmission.problem import PlanResult, Problem
 
-__all__ = ["JobOptions", "JobReport", "run_job"]
+if TYPE_CHECKING:
+    from mavmission.link import ProgressCallback
 
-ProgressCallback = Callable[[str, int, int], None]
+__all__ = ["JobOptions", "JobReport", "run_job"]
 
 
 @dataclass(frozen=True)
@@ -139,7 +139,7 @@ def run_job(
             result,
             options.plot_file,
             title=spec.name,
-            raw_radii=_raw_radii(spec),
+            raw_radii=spec.radii(),
         )
         report.plot = os.fspath(options.plot_file)
     report.files = export_files(
@@ -216,14 +216,3 @@ def _check_writable(target: str) -> None:
     else:
         return
     raise MissionFileError(f"{target}: cannot write file: {problem}")
-
-
-def _raw_radii(spec: MapSpec) -> Any:
-    import numpy as np
-
-    return np.array([o.radius for o in spec.obstacles], dtype=float)
-
-
-def list_counts(mission: Mission) -> str:
-    """``"7 mission, 6 fence, 0 rally"`` for summaries."""
-    return ", ".join(f"{len(mission.items_of(t))} {t.name.lower()}" for t in MissionType)
