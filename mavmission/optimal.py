@@ -48,6 +48,12 @@ CHORD_POPS = 3_000
 #: Maps up to this many obstacles run the chord search; up to CHORD_FIRST_N it runs alone.
 CHORD_MAX_N = 100
 CHORD_FIRST_N = 30
+#: Larger maps run the lane search (see :mod:`mavmission.lanes`) on the fan search's result:
+#: contact discs it starts from, interior lines it keeps, tangent-fan directions.
+LANE_DISCS = 40
+LANE_LINES = 1200
+LANE_BINS = 2048
+LANE_POLISH = 1
 Done = Callable[..., PlanResult]
 Vec = np.ndarray[Any, Any]
 
@@ -220,8 +226,15 @@ def _plan_2d(
             chord_cost = best_cost
     if best is None:
         p = params or _default_params(obs.n, 2)
+        use_lanes = problem.max_turn_deg is None and obs.n > CHORD_MAX_N
         paths = fan_search(obs, start, goal, tc, deadline, p, problem.max_turn_deg)
-        best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, deadline)
+        # With the lane search to follow, the fan's best path is only its guide and bound.
+        count = LANE_POLISH if use_lanes else 2
+        best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, deadline, count)
+        if use_lanes and best is not None and best_cost > lower * 1.001:
+            lane = _lane_stage(obs, start, goal, tc, [guides[0], best], best_cost, deadline)
+            if lane is not None and _cost(lane, tc) < best_cost - 1e-9:
+                best, best_cost = lane, _cost(lane, tc)
         if use_chords and best_cost > lower * 1.001:
             if best is not None:
                 guides.append(best)
@@ -285,6 +298,40 @@ def _chord_stage(
         length_lb=length_lb,
     )
     if path is None:
+        return None
+    ref = refine_path(path, obs, tc, None, deadline)
+    if obs.path_free(ref) and _cost(ref, tc) < _cost(path, tc):
+        return ref
+    return path
+
+
+def _lane_stage(
+    obs: Obstacles,
+    start: Vec,
+    goal: Vec,
+    tc: float,
+    guides: list[list[Vec]],
+    ub: float,
+    deadline: float,
+) -> list[Vec] | None:
+    """Exact search over the tangent lines of the guides' contact discs, then polished."""
+    from mavmission.lanes import plan_lanes
+
+    lo, hi = obs.search_lo, obs.search_hi
+    cs = float(max(hi - lo)) / 90.0
+    shape = np.maximum(1, np.ceil((hi - lo) / cs).astype(int))
+    geo_s, geo_g = _geodesic_fields(obs, (lo, cs, shape), [start, goal])
+    total = geo_s + geo_g
+
+    def through(x: Vec) -> Vec:
+        cell = np.clip(((x - lo) / cs).astype(int), 0, shape - 1)
+        v = total[cell[:, 0] * shape[1] + cell[:, 1]]
+        return np.asarray(np.where(np.isfinite(v), v, 0.0))
+
+    path = plan_lanes(
+        obs, start, goal, tc, guides, ub, LANE_DISCS, LANE_LINES, LANE_BINS, through=through
+    )
+    if path is None or not obs.path_free(path):
         return None
     ref = refine_path(path, obs, tc, None, deadline)
     if obs.path_free(ref) and _cost(ref, tc) < _cost(path, tc):
