@@ -1,6 +1,6 @@
 """The ``optimal`` planner: low ``length + turn_cost x turns`` paths with a certified bound.
 
-2D, in four steps (see docs/planner.md):
+2D, in five steps (see docs/planner.md):
 
 1. Proofs first: start/goal inside an obstacle or outside the bounds, or a chain of
    overlapping discs separating them (:func:`lowerbound.enclosure_2d`) -> "no path".
@@ -14,6 +14,9 @@
 4. Local optimisation of the best few paths: drop vertices whose neighbours see each other,
    merge two vertices into the intersection of their outer segments, and move every vertex
    (pattern search) while the adjacent segments stay free; keep the cheapest.
+5. On maps with more than ``CHORD_MAX_N`` obstacles, the lane search
+   (:mod:`mavmission.lanes`): an exact turn-penalised search over the free tangent lines of the
+   contact discs of the exact shortest path and of step 4's result, bounded by that result.
 
 3D: the same 2D search in several planes through the start-goal line (a sphere cuts a plane
 in a disc, so a planar path that avoids those discs is valid in space), then the local
