@@ -99,20 +99,7 @@ def disc_lines(
         # Bin rays start on the disc: o = ci + sig * ri * n(theta).
         ox = ci[0] - sig * ri * sin_k
         oy = ci[1] + sig * ri * cos_k
-        dirs = np.stack([cos_k, sin_k], axis=1)
-        if obs.A is not None and obs.b is not None:
-            sp = dirs @ obs.A.T
-            sl = obs.b[None, :] - np.stack([ox, oy], axis=1) @ obs.A.T
-            with np.errstate(divide="ignore", invalid="ignore"):
-                tt = np.where(sp > 0, sl / sp, np.inf)
-            fr = np.maximum(0.0, tt.min(axis=1))
-        else:
-            fr = np.full(bins, np.inf)
-        for ax, oc, dc in ((0, ox, cos_k), (1, oy, sin_k)):
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ta = np.where(dc > 0, (obs.search_hi[ax] - oc) / dc, np.inf)
-                tb = np.where(dc < 0, (obs.search_lo[ax] - oc) / dc, np.inf)
-            fr = np.minimum(fr, np.maximum(0.0, np.minimum(ta, tb)))
+        fr = _workspace_exit(obs, np.stack([ox, oy], axis=1), np.stack([cos_k, sin_k], axis=1))
         np.minimum.at(fr, ent_k[hit], np.maximum(0.0, (along - hh)[hit]))
         free[sig] = fr
         order = np.argsort(ent_k, kind="stable")
@@ -171,6 +158,24 @@ def disc_lines(
     return LineSet(p[good], u[good], np.full(int(good.sum()), kind), lo, hi)
 
 
+def _workspace_exit(obs: Obstacles, o: Vec, dirs: Vec) -> Vec:
+    """Distance from each origin along its unit direction to the search box or the bounds."""
+    out = np.full(len(o), np.inf)
+    for ax in range(2):
+        d = dirs[:, ax]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ta = np.where(d > 0, (obs.search_hi[ax] - o[:, ax]) / d, np.inf)
+            tb = np.where(d < 0, (obs.search_lo[ax] - o[:, ax]) / d, np.inf)
+        out = np.minimum(out, np.minimum(ta, tb))
+    if obs.A is not None and obs.b is not None:
+        sp = dirs @ obs.A.T
+        sl = obs.b[None, :] - o @ obs.A.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tt = np.where(sp > 1e-15, sl / sp, np.inf)
+        out = np.minimum(out, tt.min(axis=1))
+    return np.asarray(np.maximum(out, 0.0))
+
+
 def _run_limit(
     obs: Obstacles,
     p: Vec,
@@ -183,21 +188,8 @@ def _run_limit(
 ) -> Vec:
     """Exact free length from ``p`` along ``+u`` (forward) or ``-u``, using the listed blockers."""
     m = len(p)
-    out = np.full(m, np.inf)
-    # Workspace.
     dirs = u if forward else -u
-    for ax in range(2):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ta = np.where(dirs[:, ax] > 0, (obs.search_hi[ax] - p[:, ax]) / dirs[:, ax], np.inf)
-            tb = np.where(dirs[:, ax] < 0, (obs.search_lo[ax] - p[:, ax]) / dirs[:, ax], np.inf)
-        out = np.minimum(out, np.minimum(ta, tb))
-    if obs.A is not None and obs.b is not None:
-        sp = dirs @ obs.A.T
-        sl = obs.b[None, :] - p @ obs.A.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tt = np.where(sp > 1e-15, sl / sp, np.inf)
-        out = np.minimum(out, tt.min(axis=1))
-    out = np.maximum(out, 0.0)
+    out = _workspace_exit(obs, p, dirs)
     for sig in (1, -1) if two_sided else (1,):
         sel = np.nonzero(side == sig)[0] if two_sided else np.arange(m)
         if not len(sel):
