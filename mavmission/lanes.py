@@ -102,7 +102,8 @@ def disc_lines(
         fr = _workspace_exit(obs, np.stack([ox, oy], axis=1), np.stack([cos_k, sin_k], axis=1))
         np.minimum.at(fr, ent_k[hit], np.maximum(0.0, (along - hh)[hit]))
         free[sig] = fr
-        order = np.argsort(ent_k, kind="stable")
+        # Small integer keys sort by radix (bins <= 32767).
+        order = np.argsort(ent_k.astype(np.int16 if bins < 32768 else np.int64), kind="stable")
         ks = ent_k[order]
         csr[sig] = (np.searchsorted(ks, np.arange(bins + 1)), oj[ent_j[order]])
     # Candidate tangent lines (point on this disc, direction) to every other disc.
@@ -253,26 +254,29 @@ def _crossings(
     """
     m = len(lines)
     p, u, lo, hi = lines.p, lines.u, lines.lo, lines.hi
+    px, py, ux, uy = p[:, 0], p[:, 1], u[:, 0], u[:, 1]
+    q = px * uy - py * ux
     out_a, out_b, out_ta, out_tb = [], [], [], []
-    step = max(1, chunk // max(1, m))
+    # Rows in blocks; each block only meets the lines after its first row (pairs once).
+    step = max(1, min(512, chunk // max(1, m)))
     for s0 in range(0, m, step):
         ia = np.arange(s0, min(m, s0 + step))
-        pa, ua = p[ia, None, :], u[ia, None, :]
-        cr = ua[..., 0] * u[None, :, 1] - ua[..., 1] * u[None, :, 0]
-        dp = p[None, :, :] - pa
+        cols = slice(s0, m)
+        cr = np.outer(ux[ia], uy[cols]) - np.outer(uy[ia], ux[cols])
         with np.errstate(divide="ignore", invalid="ignore"):
-            ta = (dp[..., 0] * u[None, :, 1] - dp[..., 1] * u[None, :, 0]) / cr
-            tb = (dp[..., 0] * ua[..., 1] - dp[..., 1] * ua[..., 0]) / cr
-        good = (np.abs(cr) > 1e-9) & (ia[:, None] < np.arange(m)[None, :])
+            ta = (q[None, cols] - (np.outer(px[ia], uy[cols]) - np.outer(py[ia], ux[cols]))) / cr
+            tb = ((np.outer(uy[ia], px[cols]) - np.outer(ux[ia], py[cols])) - q[ia, None]) / cr
+        good = (np.abs(cr) > 1e-9) & (ia[:, None] < np.arange(s0, m)[None, :])
         ka = lines.kind[ia, None]
-        good &= ~((ka == lines.kind[None, :]) & (ka < 2))
+        good &= ~((ka == lines.kind[None, cols]) & (ka < 2))
         good &= (ta >= lo[ia, None]) & (ta <= hi[ia, None])
-        good &= (tb >= lo[None, :]) & (tb <= hi[None, :])
-        ra, rb = np.nonzero(good)
+        good &= (tb >= lo[None, cols]) & (tb <= hi[None, cols])
+        ra, rc = np.nonzero(good)
         if not len(ra):
             continue
         a = ia[ra]
-        t_a = ta[ra, rb]
+        rb = rc + s0
+        t_a = ta[ra, rc]
         x = p[a] + t_a[:, None] * u[a]
         kb = lines.kind[rb]
         ka_ = lines.kind[a]
@@ -287,7 +291,7 @@ def _crossings(
         out_a.append(a[keep])
         out_b.append(rb[keep])
         out_ta.append(t_a[keep])
-        out_tb.append(tb[ra, rb][keep])
+        out_tb.append(tb[ra, rc][keep])
     if not out_a:
         z = np.zeros(0)
         return z.astype(int), z.astype(int), z, z
@@ -409,7 +413,12 @@ def lane_search(
     ev_t = np.concatenate([ta, tb, np.zeros(ns), np.zeros(ng)])
     partner = np.concatenate([np.arange(nx, 2 * nx), np.arange(nx), np.full(ns + ng, -1)])
     ne = len(ev_line)
-    order = np.lexsort((ev_t, ev_line))
+    if m < 32768:
+        # By parameter, then (stable, radix on small ints) by line: same as a lexsort.
+        o1 = np.argsort(ev_t, kind="stable")
+        order = o1[np.argsort(ev_line[o1].astype(np.int16), kind="stable")]
+    else:
+        order = np.lexsort((ev_t, ev_line))
     rank_of = np.empty(ne, int)
     rank_of[order] = np.arange(ne)
     seg = ev_line[order]

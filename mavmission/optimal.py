@@ -56,7 +56,6 @@ CHORD_FIRST_N = 30
 LANE_DISCS = 40
 LANE_LINES = 1200
 LANE_BINS = 2048
-LANE_POLISH = 1
 Done = Callable[..., PlanResult]
 Vec = np.ndarray[Any, Any]
 
@@ -231,13 +230,16 @@ def _plan_2d(
         p = params or _default_params(obs.n, 2)
         use_lanes = problem.max_turn_deg is None and obs.n > CHORD_MAX_N
         paths = fan_search(obs, start, goal, tc, deadline, p, problem.max_turn_deg)
-        # With the lane search to follow, the fan's best path is only its guide and bound.
-        count = LANE_POLISH if use_lanes else 2
-        best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, deadline, count)
-        if use_lanes and best is not None and best_cost > lower * 1.001:
-            lane = _lane_stage(obs, start, goal, tc, [guides[0], best], best_cost, deadline)
-            if lane is not None and _cost(lane, tc) < best_cost - 1e-9:
-                best, best_cost = lane, _cost(lane, tc)
+        lane = None
+        if use_lanes and paths:
+            # The fan's best raw path is the lane search's guide and bound; polishing it
+            # first would cost more than it tells the lane search.
+            raw_cost = _cost(paths[0], tc)
+            lane = _lane_stage(obs, start, goal, tc, [guides[0], paths[0]], raw_cost, deadline)
+        if lane is not None:
+            best, best_cost = lane, _cost(lane, tc)
+        else:
+            best, best_cost = _polish(paths, obs, tc, problem.max_turn_deg, deadline)
         if use_chords and best_cost > lower * 1.001:
             if best is not None:
                 guides.append(best)
