@@ -55,7 +55,7 @@ CHORD_FIRST_N = 30
 #: contact discs it starts from, interior lines it keeps, tangent-fan directions.
 LANE_DISCS = 40
 LANE_LINES = 1200
-LANE_BINS = 2048
+LANE_BINS = 1024
 Done = Callable[..., PlanResult]
 Vec = np.ndarray[Any, Any]
 
@@ -567,11 +567,14 @@ class _Tree:
         offs = np.arange(total_s) - np.repeat(np.cumsum(n_s) - n_s, n_s)
         last = offs == np.repeat(n_s - 1, n_s)
         # Thin samples where neighbouring rays are much closer than a cell (same cells).
-        tj = cs * (offs + 1.0)
+        # Per sample index along a ray (a small table): keep every mj-th ray, and far along
+        # a ray, every second / fourth sample only.
+        k_off = np.arange(int(offs.max()) + 1)
+        tj = cs * (k_off + 1.0)
         mj = np.maximum(1, 2 ** np.floor(np.log2(np.maximum(1.0, cs / (2 * tj * self.dtheta)))))
-        keep_s = last | (np.mod(flat % params.rays, mj.astype(np.int64)) == 0)
-        # Far along a ray, every second / fourth sample is enough.
-        keep_s &= last | (offs < 24) | ((offs % 2 == 0) & (offs < 48)) | (offs % 4 == 0)
+        mj = mj.astype(np.int64)
+        coarse = (k_off < 24) | ((k_off % 2 == 0) & (k_off < 48)) | (k_off % 4 == 0)
+        keep_s = last | ((np.mod(flat % params.rays, mj[offs]) == 0) & coarse[offs])
         flat, offs, last = flat[keep_s], offs[keep_s], last[keep_s]
         uflat = usable.reshape(-1)[flat]
         t = np.minimum(np.where(last, uflat, (offs + 1) * cs), uflat)

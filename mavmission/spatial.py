@@ -380,26 +380,58 @@ class Obstacles:
         if not len(qi):
             return dirs, free
         dd = d[qi, di]
+        gap = dd - self.r[di]
         theta = np.arctan2(rel[qi, di, 1], rel[qi, di, 0])
         rr_all = self.r[di]
         alpha = np.arcsin(np.minimum(1.0, rr_all / dd))
         i0 = np.ceil((theta - alpha - phase) / step).astype(np.int64)
         i1 = np.floor((theta + alpha - phase) / step).astype(np.int64)
         cnt = np.maximum(0, i1 - i0 + 1)
-        total = int(cnt.sum())
-        if total == 0:
-            return dirs, free
-        pair = np.repeat(np.arange(len(qi)), cnt)
-        offs = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        ray = i0[pair] + offs
-        psi = phase + ray * step - theta[pair]
-        dj = dd[pair]
-        sn = dj * np.sin(psi)
-        rr = rr_all[pair]
-        hitd = dj * np.cos(psi) - np.sqrt(np.maximum(0.0, rr * rr - sn * sn))
         flat = free.reshape(-1)
-        np.minimum.at(flat, qi[pair] * k + np.mod(ray, k), np.maximum(hitd, 0.0))
+        # Near discs first; a farther disc is then skipped when every ray of its shadow
+        # already stops before the disc's nearest point (exact: no ray can get shorter).
+        reach = float(free.max()) if free.size else 0.0
+        edges = [0.0, 0.08 * reach, 0.25 * reach, math.inf]
+        for band in range(3):
+            sel = np.nonzero((gap >= edges[band]) & (gap < edges[band + 1]) & (cnt > 0))[0]
+            if band and len(sel):
+                sel = sel[_may_cut(free, qi[sel], i0[sel], cnt[sel], gap[sel])]
+            if not len(sel):
+                continue
+            c_ = cnt[sel]
+            total = int(c_.sum())
+            pair = np.repeat(sel, c_)
+            offs = np.arange(total) - np.repeat(np.cumsum(c_) - c_, c_)
+            ray = i0[pair] + offs
+            psi = phase + ray * step - theta[pair]
+            dj = dd[pair]
+            sn = dj * np.sin(psi)
+            rr = rr_all[pair]
+            hitd = dj * np.cos(psi) - np.sqrt(np.maximum(0.0, rr * rr - sn * sn))
+            np.minimum.at(flat, qi[pair] * k + np.mod(ray, k), np.maximum(hitd, 0.0))
         return dirs, flat.reshape(m, k)
+
+
+def _may_cut(
+    free: np.ndarray, row: np.ndarray, i0: np.ndarray, cnt: np.ndarray, gap: np.ndarray
+) -> np.ndarray:
+    """Whether some ray in ``row``'s rays ``i0 .. i0 + cnt - 1`` (wrapping) reaches ``gap``.
+
+    Conservative (never False when a ray does reach): maxima over blocks of 8 rays; a shadow
+    that spans more than two blocks is always kept.
+    """
+    m, k = free.shape
+    blk = 8
+    doubled = np.concatenate([free, free], axis=1)
+    pad = (-doubled.shape[1]) % blk
+    if pad:
+        doubled = np.concatenate([doubled, np.full((m, pad), np.inf)], axis=1)
+    bmax = doubled.reshape(m, -1, blk).max(axis=2)
+    s0 = np.mod(i0, k)
+    b0 = s0 // blk
+    b1 = (s0 + np.minimum(cnt, k) - 1) // blk
+    reach = np.maximum(bmax[row, b0], bmax[row, b1])
+    return np.asarray((b1 - b0 > 1) | (reach > gap))
 
 
 def box_exit_distance(
