@@ -403,11 +403,24 @@ def lane_search(
         return None
     kind = lines.kind
     a, b, ta, tb = _crossings(lines, start, goal, ub, tc, through)
+    s_lines = np.nonzero(kind == 0)[0]
+    g_lines = np.nonzero(kind == 1)[0]
+    if len(a) and math.isfinite(ub):
+        # A crossing is a turn from one line to the other: any path through it also pays the
+        # fewest line changes from a start line to the first and from the second to a goal
+        # line (breadth-first over the crossing graph).
+        st = _turns_to(m, a, b, s_lines)
+        gt = _turns_to(m, a, b, g_lines)
+        x = lines.p[a] + ta[:, None] * lines.u[a]
+        base = np.hypot(*(x - start).T) + np.hypot(*(x - goal).T)
+        if through is not None:
+            base = np.maximum(base, through(x))
+        turns = 1 + np.minimum(st[a] + gt[b], st[b] + gt[a])
+        keep = base + tc * turns < ub - 1e-9
+        a, b, ta, tb = a[keep], b[keep], ta[keep], tb[keep]
     nx = len(a)
     # Events: both ends of every crossing, plus the start on start lines and the goal on goal
     # lines (parameter 0 of their own line).
-    s_lines = np.nonzero(kind == 0)[0]
-    g_lines = np.nonzero(kind == 1)[0]
     ns, ng = len(s_lines), len(g_lines)
     ev_line = np.concatenate([a, b, s_lines, g_lines])
     ev_t = np.concatenate([ta, tb, np.zeros(ns), np.zeros(ng)])
