@@ -422,11 +422,14 @@ def _may_cut(
     """
     m, k = free.shape
     blk = 8
-    doubled = np.concatenate([free, free], axis=1)
-    pad = (-doubled.shape[1]) % blk
-    if pad:
+    if k % blk == 0:
+        once = free.reshape(m, -1, blk).max(axis=2)
+        bmax = np.concatenate([once, once], axis=1)
+    else:
+        doubled = np.concatenate([free, free], axis=1)
+        pad = (-doubled.shape[1]) % blk
         doubled = np.concatenate([doubled, np.full((m, pad), np.inf)], axis=1)
-    bmax = doubled.reshape(m, -1, blk).max(axis=2)
+        bmax = doubled.reshape(m, -1, blk).max(axis=2)
     s0 = np.mod(i0, k)
     b0 = s0 // blk
     b1 = (s0 + np.minimum(cnt, k) - 1) // blk
