@@ -44,7 +44,7 @@ from mavmission.problem import PlanResult, PlanStatus, Point, Problem
 from mavmission.spatial import Obstacles
 
 #: Work cap of the lower-bound computation (circle builds x relaxation size).
-LB_WORK = 6_000
+LB_WORK = 3_000
 #: Discs near the guide paths whose tangent lines the chord search uses, and its pop budget.
 CHORD_DISCS = 120
 CHORD_POPS = 3_000
