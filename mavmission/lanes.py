@@ -10,10 +10,11 @@ more turn per level, Bellman-Ford style) with vectorised prefix minima over the 
 sorted along each run, so every level costs O(crossings) numpy work whatever the number of
 paths, and the answer is exact for the line set (not a beam, not a grid).
 
-The line set decides the quality: tangents among the discs near guide paths (the exact
-shortest path gives the homotopy classes that matter, the incumbent another), plus tangents
-from the start and the goal to every disc they see. Crossings outside the ellipse that the
-incumbent's cost allows are dropped before the search.
+The line set decides the quality: every free tangent from the start, the goal and the
+contact discs of a few guide paths (the exact shortest path gives the homotopy classes that
+matter, the incumbent another) to any disc. Lines and crossings that no path cheaper than
+the incumbent can use are dropped before the search (distance through them plus the turns
+they force, counted over the crossing graph).
 """
 
 from __future__ import annotations
@@ -43,6 +44,22 @@ class LineSet:
 
     def __len__(self) -> int:
         return len(self.p)
+
+    def take(self, idx: Vec) -> LineSet:
+        """The lines at ``idx`` (indices or a mask)."""
+        return LineSet(self.p[idx], self.u[idx], self.kind[idx], self.lo[idx], self.hi[idx])
+
+    @staticmethod
+    def empty() -> LineSet:
+        z = np.zeros((0, 2))
+        return LineSet(z, z, np.zeros(0, int), np.zeros(0), np.zeros(0))
+
+    @staticmethod
+    def concat(parts: list[LineSet]) -> LineSet:
+        return LineSet(*(np.concatenate([getattr(x, f) for x in parts]) for f in _FIELDS))
+
+
+_FIELDS = ("p", "u", "kind", "lo", "hi")
 
 
 def disc_lines(
@@ -131,8 +148,7 @@ def disc_lines(
             L.append(ln[gd])
             J.append(oj[k[gd]])
     if not P:
-        z = np.zeros((0, 2))
-        return LineSet(z, z, np.zeros(0, int), np.zeros(0), np.zeros(0))
+        return LineSet.empty()
     p = np.concatenate(P)
     u = np.concatenate(U)
     length = np.concatenate(L)
@@ -148,8 +164,7 @@ def disc_lines(
     keep = np.maximum(fr_f, fr_c) >= length - tol
     p, u, length, side, th, kf = p[keep], u[keep], length[keep], side[keep], th[keep], kf[keep]
     if not len(p):
-        z = np.zeros((0, 2))
-        return LineSet(z, z, np.zeros(0, int), np.zeros(0), np.zeros(0))
+        return LineSet.empty()
     fwd = _run_limit(obs, p, u, side, kf, csr, ri > 0, forward=True)
     kb = np.mod(np.floor(np.mod(th + math.pi, 2 * math.pi) / step).astype(np.int64), bins)
     back = _run_limit(obs, p, u, -side, kb, csr, ri > 0, forward=False)
@@ -223,20 +238,15 @@ def fan_lines(obs: Obstacles, ids: Vec, start: Vec, goal: Vec, bins: int = 2048)
     parts = [disc_lines(obs, start, 0.0, 0, bins), disc_lines(obs, goal, 0.0, 1, bins)]
     for i in ids:
         parts.append(disc_lines(obs, obs.c[i], float(obs.r[i]), 2, bins, skip=int(i)))
-    p = np.concatenate([x.p for x in parts])
-    u = np.concatenate([x.u for x in parts])
-    kind = np.concatenate([x.kind for x in parts])
-    lo = np.concatenate([x.lo for x in parts])
-    hi = np.concatenate([x.hi for x in parts])
-    if len(p) > 1:
+    lines = LineSet.concat(parts)
+    if len(lines) > 1:
         # The same line found from both of its discs: keep one.
-        th = np.mod(np.arctan2(u[:, 1], u[:, 0]), 2 * math.pi)
-        off = p[:, 1] * np.cos(th) - p[:, 0] * np.sin(th)
-        key = np.stack([np.round(th * 1e6), np.round(off * 1e5), kind], axis=1)
+        th = np.mod(np.arctan2(lines.u[:, 1], lines.u[:, 0]), 2 * math.pi)
+        off = lines.p[:, 1] * np.cos(th) - lines.p[:, 0] * np.sin(th)
+        key = np.stack([np.round(th * 1e6), np.round(off * 1e5), lines.kind], axis=1)
         _, first = np.unique(key, axis=0, return_index=True)
-        first = np.sort(first)
-        p, u, kind, lo, hi = p[first], u[first], kind[first], lo[first], hi[first]
-    return LineSet(p, u, kind, lo, hi)
+        lines = lines.take(np.sort(first))
+    return lines
 
 
 def _crossings(
@@ -351,7 +361,7 @@ def prune_lines(
     turns = np.where(lines.kind == 2, 2, 1)
     # Sampling can miss the minimum by up to half a step either side.
     keep = low - step + tc * turns < ub - 1e-9
-    return LineSet(lines.p[keep], lines.u[keep], lines.kind[keep], lines.lo[keep], lines.hi[keep])
+    return lines.take(keep)
 
 
 def _turns_to(m: int, a: Vec, b: Vec, roots: Vec) -> Vec:
@@ -548,7 +558,7 @@ def best_lines(lines: LineSet, limit: int) -> LineSet:
     span = lines.hi[inner] - lines.lo[inner]
     keep_in = inner[np.argsort(-span, kind="stable")[:limit]]
     keep = np.sort(np.concatenate([np.nonzero(lines.kind != 2)[0], keep_in]))
-    return LineSet(lines.p[keep], lines.u[keep], lines.kind[keep], lines.lo[keep], lines.hi[keep])
+    return lines.take(keep)
 
 
 def plan_lanes(
