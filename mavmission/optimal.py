@@ -15,8 +15,9 @@
    merge two vertices into the intersection of their outer segments, and move every vertex
    (pattern search) while the adjacent segments stay free; keep the cheapest.
 5. On maps with more than ``CHORD_MAX_N`` obstacles, the lane search
-   (:mod:`mavmission.lanes`): an exact turn-penalised search over the free tangent lines of the
-   contact discs of the exact shortest path and of step 4's result, bounded by that result.
+   (:mod:`mavmission.lanes`) runs between steps 3 and 4: an exact turn-penalised search over
+   the free tangent lines of the contact discs of the exact shortest path and of step 3's
+   best raw path, bounded by that path; step 4 then only runs if it finds nothing cheaper.
 
 3D: the same 2D search in several planes through the start-goal line (a sphere cuts a plane
 in a disc, so a planar path that avoids those discs is valid in space), then the local
@@ -279,16 +280,7 @@ def _chord_stage(
     """Tangent-line A* near the guide paths (see :mod:`mavmission.chords`), then polished."""
     from mavmission.chords import chord_search, near_guides
 
-    lo, hi = obs.search_lo, obs.search_hi
-    cs = float(max(hi - lo)) / 90.0
-    shape = np.maximum(1, np.ceil((hi - lo) / cs).astype(int))
-    (geo,) = _geodesic_fields(obs, (lo, cs, shape), [goal])
-
-    def to_goal(x: Vec) -> Vec:
-        cell = np.clip(((x - lo) / cs).astype(int), 0, shape - 1)
-        v = geo[cell[:, 0] * shape[1] + cell[:, 1]]
-        return np.asarray(np.where(np.isfinite(v), v, 0.0))
-
+    to_goal = _geodesic_lookup(obs, [goal])
     ids = near_guides(obs, guides, CHORD_DISCS)
     path = chord_search(
         obs,
@@ -322,17 +314,7 @@ def _lane_stage(
     """Exact search over the tangent lines of the guides' contact discs, then polished."""
     from mavmission.lanes import plan_lanes
 
-    lo, hi = obs.search_lo, obs.search_hi
-    cs = float(max(hi - lo)) / 90.0
-    shape = np.maximum(1, np.ceil((hi - lo) / cs).astype(int))
-    geo_s, geo_g = _geodesic_fields(obs, (lo, cs, shape), [start, goal])
-    total = geo_s + geo_g
-
-    def through(x: Vec) -> Vec:
-        cell = np.clip(((x - lo) / cs).astype(int), 0, shape - 1)
-        v = total[cell[:, 0] * shape[1] + cell[:, 1]]
-        return np.asarray(np.where(np.isfinite(v), v, 0.0))
-
+    through = _geodesic_lookup(obs, [start, goal])
     path = plan_lanes(
         obs, start, goal, tc, guides, ub, LANE_DISCS, LANE_LINES, LANE_BINS, through=through
     )
@@ -342,6 +324,21 @@ def _lane_stage(
     if obs.path_free(ref) and _cost(ref, tc) < _cost(path, tc):
         return ref
     return path
+
+
+def _geodesic_lookup(obs: Obstacles, roots: list[Vec]) -> Callable[[Vec], Vec]:
+    """Points -> summed grid-geodesic distance from ``roots`` (0 where a root is cut off)."""
+    lo, hi = obs.search_lo, obs.search_hi
+    cs = float(max(hi - lo)) / 90.0
+    shape = np.maximum(1, np.ceil((hi - lo) / cs).astype(int))
+    total = np.sum(_geodesic_fields(obs, (lo, cs, shape), roots), axis=0)
+
+    def at(x: Vec) -> Vec:
+        cell = np.clip(((x - lo) / cs).astype(int), 0, shape - 1)
+        v = total[cell[:, 0] * shape[1] + cell[:, 1]]
+        return np.asarray(np.where(np.isfinite(v), v, 0.0))
+
+    return at
 
 
 def _polish(
