@@ -4,6 +4,7 @@ Usage::
 
     python bench/upload.py            # full table (several minutes on a 2-core machine)
     python bench/upload.py --quick    # 10 and 100 items, one try per cell, short targets
+    python bench/upload.py --losses 0 --tries 5 --no-targets   # clean-link rows only
 
 Every cell is a fresh vehicle process: our fake autopilot (``mavmission fake-autopilot``,
 its own seeded loss on both directions) or MAVSDK's ``mission_raw_server`` (in a helper
@@ -300,6 +301,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="a smaller, faster run")
     parser.add_argument("--tries", type=int, help="tries per matrix cell (default 3, quick 1)")
+    parser.add_argument(
+        "--losses", default="0,0.1,0.3", help="comma-separated loss rates (default 0,0.1,0.3)"
+    )
+    parser.add_argument(
+        "--no-targets", action="store_true", help="skip the issue-5 target rows at the end"
+    )
     parser.add_argument("--serve-mavsdk", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--loss", type=float, default=0.0, help=argparse.SUPPRESS)
     parser.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
@@ -308,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
         return serve_mavsdk(args.loss, args.seed)
 
     sizes = [10, 100] if args.quick else [10, 100, 1000]
-    losses = [0.0, 0.1, 0.3]
+    losses = [float(x) for x in args.losses.split(",") if x.strip()]
     tries = args.tries or (1 if args.quick else 3)
     ours = have_our_client()
     clients = ["ours", "mavsdk"] if ours else ["mavsdk"]
@@ -333,6 +340,8 @@ def main(argv: list[str] | None = None) -> int:
                     row += f"{cell.rate(n):>16}{f'{cell.done}/{cell.tries}':>12}"
                 print(row, flush=True)
 
+    if args.no_targets:
+        return 0
     print("\ntargets (issue 5), our client with verification:")
     target_tries = (3, 2) if args.quick else (10, 5)
     rows = [

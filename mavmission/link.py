@@ -13,6 +13,7 @@ import os
 import re
 import select
 import struct
+import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
@@ -28,6 +29,7 @@ from mavmission.errors import (
     TransferTimeout,
     VerificationError,
 )
+from mavmission.frames import encode, item_int_payload, parse_single
 from mavmission.items import Mission, MissionItem, MissionType
 from mavmission.protocol import (
     ALL_TYPES,
@@ -81,6 +83,9 @@ DEFAULT_SOURCE_SYSTEM = 245
 #: MAV_COMP_ID_MISSIONPLANNER.
 DEFAULT_SOURCE_COMPONENT = 190
 
+#: What pymavlink raises on hostile input.
+_PARSE_ERRORS = (mavutil.mavlink.MAVError, struct.error, ValueError, IndexError, TypeError)
+
 MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
@@ -90,6 +95,38 @@ IFLAG_SIGNED = 0x01
 
 #: (phase, done, total), e.g. ("upload mission", 41, 100).
 ProgressCallback = Callable[[str, int, int], None]
+
+#: Wire field order the hot path relies on, per message (MAVLink 2 common.xml).
+_FAST_LAYOUT = {
+    "MISSION_REQUEST_INT": ["seq", "target_system", "target_component", "mission_type"],
+    "MISSION_REQUEST": ["seq", "target_system", "target_component", "mission_type"],
+    "MISSION_ACK": ["target_system", "target_component", "type", "mission_type"],
+    "MISSION_ITEM_INT": [
+        "param1", "param2", "param3", "param4", "x", "y", "z", "seq", "command",
+        "target_system", "target_component", "frame", "current", "autocontinue", "mission_type",
+    ],
+}  # fmt: skip
+
+
+class _Slow:
+    """ "Not decoded here: ask pymavlink", as opposed to None ("nothing for us")."""
+
+
+_SLOW = _Slow()
+
+
+def _fast_classes(mav: Any) -> dict[str, Any]:
+    """The hot messages' classes in the connection's own dialect, by name, for those whose
+    layout is the one :mod:`mavmission.frames` is used for; {} on MAVLink 1."""
+    dialect = sys.modules[type(mav).__module__]
+    if getattr(dialect, "WIRE_PROTOCOL_VERSION", "") != "2.0":
+        return {}
+    out = {}
+    for name, layout in _FAST_LAYOUT.items():
+        cls = getattr(dialect, f"MAVLink_{name.lower()}_message", None)
+        if cls is not None and list(cls.ordered_fieldnames) == layout:
+            out[name] = cls
+    return out
 
 
 # --------------------------------------------------------------------------- URLs
@@ -254,6 +291,10 @@ class Connection:
         self._next_heartbeat = 0.0
         self._udp = self.endpoint.kind in ("udpin", "udpout")
         self._queue: list[Any] = []
+        #: Hand-rolled framing for the hot messages; signed links stay with pymavlink,
+        #: which signs and checks signatures.
+        #: id(item) -> (item, its MISSION_ITEM_INT payload, the targets it was packed for).
+        self._payloads: dict[int, tuple[MissionItem, bytes, tuple[int, int]]] = {}
         try:
             self.master: Any = mavutil.mavlink_connection(
                 self.endpoint.pymavlink,
@@ -271,6 +312,16 @@ class Connection:
             self.master.setup_signing(
                 signing_key, sign_outgoing=True, allow_unsigned_callback=self._reject_unsigned
             )
+        # Hand-rolled framing for the hot messages (mavmission.frames); a signed link stays
+        # with pymavlink, which signs and checks signatures.
+        fast = {} if signing_key is not None else _fast_classes(self.master.mav)
+        self._fast_item: Any = fast.get("MISSION_ITEM_INT")
+        self._fast_rx: dict[int, Any] = {
+            cls.id: cls for name, cls in fast.items() if name != "MISSION_ITEM_INT"
+        }
+        self._fast_kind: dict[int, str] = {
+            cls.id: name for name, cls in fast.items() if name != "MISSION_ITEM_INT"
+        }
 
     def _reject_unsigned(self, _mav: Any, _msg_id: int) -> bool:
         self.rejected_unsigned += 1
@@ -304,7 +355,9 @@ class Connection:
     def send(self, msg: Message) -> None:
         """Encode one protocol message for the target vehicle."""
         ts, tc = self.target_system, self.target_component
-        if isinstance(msg, Item):
+        if isinstance(msg, Item) and self._fast_item is not None:
+            self._send_item_fast(msg.item, ts, tc)
+        elif isinstance(msg, Item):
             i = msg.item
             self._send_raw(
                 lambda mav: mav.mission_item_int_send(
@@ -327,47 +380,91 @@ class Connection:
         elif isinstance(msg, SetCurrent):
             self._send_raw(lambda mav: mav.mission_set_current_send(ts, tc, msg.seq))
 
+    def _send_item_fast(self, item: MissionItem, ts: int, tc: int) -> None:
+        """MISSION_ITEM_INT with its payload packed once per upload, byte-identical to
+        pymavlink's frame; pymavlink's sequence number and counters are kept."""
+        cached = self._payloads.get(id(item))
+        if cached is None or cached[0] is not item or cached[2] != (ts, tc):
+            if len(self._payloads) > 100_000:  # ids of items long gone
+                self._payloads.clear()
+            cached = (item, item_int_payload(item, ts, tc), (ts, tc))
+            self._payloads[id(item)] = cached
+        mav, cls = self.master.mav, self._fast_item
+        frame = encode(cls.id, cls.crc_extra, cached[1], mav.seq, mav.srcSystem, mav.srcComponent)
+        with suppress(OSError):
+            self.master.write(frame)
+        mav.seq = (mav.seq + 1) % 256
+        mav.total_packets_sent += 1
+        mav.total_bytes_sent += len(frame)
+
     def _recv_raw(self, timeout_s: float) -> Any:
+        if self._udp:
+            if self._queue:
+                return self._queue.pop(0)
+            data = self._datagram(timeout_s)
+            return None if data is None else self._parse_datagram(data)
         try:
-            if self._udp:
-                return self._recv_datagram(timeout_s)
             return self.master.recv_match(blocking=True, timeout=max(0.0, timeout_s))
-        except (mavutil.mavlink.MAVError, struct.error, ValueError, IndexError, TypeError):
+        except _PARSE_ERRORS:
             self.dropped += 1
             return None
 
-    def _recv_datagram(self, timeout_s: float) -> Any:
-        """One message from UDP, parsing each datagram on its own.
+    def _datagram(self, timeout_s: float) -> bytes | None:
+        """The next UDP datagram that arrives within ``timeout_s``, or None."""
+        wait = max(0.0, timeout_s)
+        end = time.monotonic() + wait
+        port = self.master.port
+        while True:
+            ready, _, _ = select.select([port], [], [], wait)
+            if ready:
+                data = self.master.recv()  # pymavlink's: it tracks udpin peers
+                if data:
+                    return bytes(data)
+            wait = end - time.monotonic()
+            if wait <= 0:
+                return None
+
+    def _parse_datagram(self, data: bytes) -> Any:
+        """Parse one datagram on its own with pymavlink; return its first message.
 
         pymavlink's parser carries a partial frame over to the next datagram, so one
         truncated datagram would also swallow the next good one; over UDP every datagram
         holds whole frames, so a leftover is dropped instead.
         """
-        if self._queue:
-            return self._queue.pop(0)
-        end = time.monotonic() + max(0.0, timeout_s)
         mav = self.master.mav
-        first = True
-        while True:
-            if first:  # the answer is often already there: skip the select() call
-                ready: list[Any] = [True]
-                first = False
-            else:
-                remaining = end - time.monotonic()
-                ready, _, _ = select.select([self.master.port], [], [], max(0.0, remaining))
-            if ready:
-                data = self.master.recv()
-                if data:
-                    if mav.buf_len() > 0:
-                        self.dropped += 1
-                    mav.buf = bytearray()
-                    mav.buf_index = 0
-                    mav.expected_length = mavutil.mavlink.HEADER_LEN_V1 + 2
-                    self._queue.extend(mav.parse_buffer(data) or [])
-                    if self._queue:
-                        return self._queue.pop(0)
-            if time.monotonic() >= end:
-                return None
+        if mav.buf_len() > 0:
+            self.dropped += 1
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = mavutil.mavlink.HEADER_LEN_V1 + 2
+        try:
+            self._queue.extend(mav.parse_buffer(data) or [])
+        except _PARSE_ERRORS:
+            self.dropped += 1
+            return None
+        return self._queue.pop(0) if self._queue else None
+
+    def _decode_fast(self, data: bytes) -> Message | _Slow | None:
+        """MISSION_REQUEST(_INT) and MISSION_ACK straight from the datagram (the upload's
+        hot path, see :mod:`mavmission.frames`); ``_SLOW`` for anything else."""
+        parsed = parse_single(data, self._fast_rx)
+        if parsed is None:
+            return _SLOW
+        sysid, compid, msgid, f = parsed
+        kind = self._fast_kind[msgid]
+        key = (sysid, compid, kind)
+        self._heard[key] = self._heard.get(key, 0) + 1
+        if sysid != self.target_system:
+            return None
+        if kind == "MISSION_ACK":
+            ts, tc, result, mission_type = f
+        else:
+            seq, ts, tc, mission_type = f
+        if ts not in (0, self.source_system) or tc not in (0, self.source_component):
+            return None
+        if kind == "MISSION_ACK":
+            return Ack(result, mission_type)
+        return Request(seq, mission_type, legacy=kind == "MISSION_REQUEST")
 
     def _note(self, raw: Any) -> None:
         key = (raw.get_srcSystem(), raw.get_srcComponent(), raw.get_type())
@@ -384,7 +481,16 @@ class Connection:
 
     def receive(self, timeout_s: float) -> Message | None:
         """Wait up to ``timeout_s`` for one message meant for us, as a protocol message."""
-        raw = self._recv_raw(timeout_s)
+        if self._udp and self._fast_rx and not self._queue:
+            data = self._datagram(timeout_s)
+            if data is None:
+                return None
+            fast = self._decode_fast(data)
+            if not isinstance(fast, _Slow):
+                return fast
+            raw = self._parse_datagram(data)
+        else:
+            raw = self._recv_raw(timeout_s)
         if raw is None:
             return None
         kind = raw.get_type()
@@ -521,14 +627,18 @@ class Connection:
             self.send(out)
         shown = (-1, -1)
         while not op.finished:
-            self.heartbeat_if_due()
-            wait = min(op.deadline, self._next_heartbeat) - time.monotonic()
-            msg = self.receive(wait)
-            if msg is not None:
-                for out in op.receive(msg):
+            now = time.monotonic()
+            if now >= self._next_heartbeat:
+                self.heartbeat_if_due()
+            deadline = op.deadline
+            if now >= deadline:  # timers only: poll() has nothing to do before
+                for out in op.poll():
                     self.send(out)
-            for out in op.poll():
-                self.send(out)
+            else:
+                msg = self.receive(min(deadline, self._next_heartbeat) - now)
+                if msg is not None:
+                    for out in op.receive(msg):
+                        self.send(out)
             if progress is not None and op.progress != shown:
                 shown = op.progress
                 progress(phase, *shown)

@@ -1,0 +1,100 @@
+"""Hand-rolled MAVLink 2 framing for the few messages on the hot path of a mission upload.
+
+An upload is a ping-pong (the vehicle requests, we answer), so every microsecond the ground
+station spends per item adds to the transfer time. pymavlink's generic pack and parse cost
+tens of microseconds per message in Python; the functions here do the same job for one
+unsigned MAVLink 2 frame with two ``struct`` calls and one CRC. They take message ids, CRC
+extras and field layouts from the pymavlink message classes they are given (so they follow
+the dialect) and use pymavlink's own ``x25crc`` (the C ``fastcrc`` when it is installed,
+which pymavlink depends on). Output is byte-identical to pymavlink's ``pack``. Anything
+unusual (MAVLink 1, signed frames, several frames in one datagram, unknown messages, longer
+payloads from a newer dialect, a bad CRC) is not handled here: callers fall back to
+pymavlink's parser, which also counts the bad frames.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Mapping
+from typing import Any
+
+from pymavlink.generator.mavcrc import x25crc
+
+__all__ = ["HEADER_LEN", "STX_V2", "encode", "item_int_payload", "parse_single"]
+
+STX_V2 = 0xFD
+#: Bytes before the payload: STX, len, incompat, compat, seq, sysid, compid, msgid (3).
+HEADER_LEN = 10
+_CRC_LEN = 2
+#: The header after STX, which the CRC covers.
+_HEAD = struct.Struct("<BBBBBBHB")
+#: MISSION_ITEM_INT's wire order (largest fields first, as MAVLink sorts them).
+_ITEM_INT = struct.Struct("<ffffiifHHBBBBBB")
+
+
+def crc_of(head: bytes, tail: bytes) -> int:
+    """X.25 CRC (CRC-16/MCRF4XX) of ``head + tail``, as MAVLink computes it."""
+    crc = x25crc(head)
+    crc.accumulate(tail)
+    return int(crc.crc)
+
+
+def encode(msgid: int, crc_extra: int, payload: bytes, seq: int, sysid: int, compid: int) -> bytes:
+    """One unsigned MAVLink 2 frame; trailing zero bytes of ``payload`` are trimmed
+    (at least one byte stays), exactly as pymavlink does."""
+    body = payload.rstrip(b"\x00") or payload[:1]
+    head = _HEAD.pack(len(body), 0, 0, seq, sysid, compid, msgid & 0xFFFF, msgid >> 16)
+    crc = crc_of(head, body + bytes((crc_extra,)))
+    return b"\xfd" + head + body + crc.to_bytes(2, "little")
+
+
+def item_int_payload(item: Any, target_system: int, target_component: int) -> bytes:
+    """MISSION_ITEM_INT's full payload for a :class:`~mavmission.items.MissionItem`."""
+    return _ITEM_INT.pack(
+        item.param1,
+        item.param2,
+        item.param3,
+        item.param4,
+        item.x,
+        item.y,
+        item.z,
+        item.seq,
+        item.command,
+        target_system,
+        target_component,
+        item.frame,
+        item.current,
+        item.autocontinue,
+        item.mission_type,
+    )
+
+
+def parse_single(
+    data: bytes, known: Mapping[int, Any]
+) -> tuple[int, int, int, tuple[Any, ...]] | None:
+    """``(sysid, compid, msgid, fields)`` if ``data`` is exactly one good unsigned MAVLink 2
+    frame of a message class in ``known`` (by id); ``None`` for anything else.
+
+    ``fields`` are in the class's wire order (``ordered_fieldnames``); a payload shortened
+    by MAVLink 2's zero trimming is padded back, as pymavlink does.
+    """
+    n = len(data)
+    if n < HEADER_LEN + _CRC_LEN or data[0] != STX_V2 or data[2] != 0:
+        return None  # too short, MAVLink 1, or incompat flags (signed)
+    plen = data[1]
+    if n != HEADER_LEN + plen + _CRC_LEN:
+        return None  # truncated, or more than one frame
+    msgid = data[7] | data[8] << 8 | data[9] << 16
+    cls = known.get(msgid)
+    if cls is None:
+        return None
+    unpacker: struct.Struct = cls.unpacker
+    if plen > unpacker.size:
+        return None
+    end = HEADER_LEN + plen
+    if crc_of(data[1:end], bytes((cls.crc_extra,))) != data[end] | data[end + 1] << 8:
+        return None
+    payload = data[HEADER_LEN:end]
+    if plen < unpacker.size:
+        payload += bytes(unpacker.size - plen)
+    return data[5], data[6], msgid, unpacker.unpack(payload)
