@@ -1,0 +1,233 @@
+"""The upload's hand-rolled MAVLink 2 framing agrees with pymavlink byte for byte, and the
+client's fast path hands everything it cannot vouch for back to pymavlink."""
+
+from __future__ import annotations
+
+import os
+import socket
+from collections.abc import Iterator
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import common as mavlink2
+
+from mavmission.frames import encode, item_int_payload, parse_single
+from mavmission.items import MissionItem
+from mavmission.link import Connection
+from mavmission.protocol import Ack, Item, Request
+
+REQUEST_INT = mavlink2.MAVLink_mission_request_int_message
+REQUEST = mavlink2.MAVLink_mission_request_message
+ACK = mavlink2.MAVLink_mission_ack_message
+ITEM_INT = mavlink2.MAVLink_mission_item_int_message
+KNOWN = {cls.id: cls for cls in (REQUEST_INT, REQUEST, ACK)}
+
+u8 = st.integers(0, 255)
+f32 = st.floats(width=32, allow_nan=True, allow_infinity=True)
+items = st.builds(
+    MissionItem,
+    seq=st.integers(0, 65535),
+    frame=u8,
+    command=st.integers(0, 65535),
+    current=u8,
+    autocontinue=u8,
+    param1=f32,
+    param2=f32,
+    param3=f32,
+    param4=f32,
+    x=st.integers(-(2**31), 2**31 - 1),
+    y=st.integers(-(2**31), 2**31 - 1),
+    z=f32,
+    mission_type=u8,
+)
+
+
+def pymavlink_pack(
+    msg: object, seq: int, sysid: int, compid: int, key: bytes | None = None
+) -> bytes:
+    mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+    mav.seq = seq
+    if key is not None:
+        mav.signing.secret_key = key
+        mav.signing.sign_outgoing = True
+        mav.signing.link_id = 0
+        mav.signing.timestamp = 1
+    return bytes(msg.pack(mav))  # type: ignore[attr-defined]
+
+
+@settings(max_examples=200, deadline=None)
+@given(item=items, ts=u8, tc=u8, seq=u8, sysid=u8, compid=u8)
+def test_item_frame_is_byte_identical_to_pymavlink(
+    item: MissionItem, ts: int, tc: int, seq: int, sysid: int, compid: int
+) -> None:
+    ours = encode(
+        ITEM_INT.id, ITEM_INT.crc_extra, item_int_payload(item, ts, tc), seq, sysid, compid
+    )
+    theirs = pymavlink_pack(
+        ITEM_INT(
+            ts, tc, item.seq, item.frame, item.command, item.current, item.autocontinue,
+            item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z,
+            item.mission_type,
+        ),
+        seq, sysid, compid,
+    )  # fmt: skip
+    assert ours == theirs
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    kind=st.sampled_from([REQUEST_INT, REQUEST, ACK]),
+    a=st.integers(0, 65535),
+    b=u8,
+    c=u8,
+    d=u8,
+    seq=u8,
+    sysid=u8,
+    compid=u8,
+)
+def test_requests_and_acks_parse_as_pymavlink_decodes_them(
+    kind: type, a: int, b: int, c: int, d: int, seq: int, sysid: int, compid: int
+) -> None:
+    # Constructors take the XML order: target_system, target_component, seq or type, ...
+    data = pymavlink_pack(kind(b, c, a if kind is not ACK else a % 256, d), seq, sysid, compid)
+    parsed = parse_single(data, KNOWN)
+    assert parsed is not None
+    decoded = mavlink2.MAVLink(None).decode(bytearray(data))
+    assert parsed[:3] == (sysid, compid, kind.id)
+    assert parsed[3] == tuple(getattr(decoded, name) for name in kind.ordered_fieldnames)
+
+
+@settings(max_examples=100, deadline=None)
+@given(index=st.integers(0, 14), flip=st.integers(1, 255))
+def test_any_corrupted_byte_is_left_to_pymavlink(index: int, flip: int) -> None:
+    data = bytearray(pymavlink_pack(REQUEST_INT(245, 190, 7, 0), 3, 1, 1))
+    assert len(data) == 16  # 10 header + 4 payload (zero mission_type trimmed) + 2 CRC
+    data[index] ^= flip
+    assert parse_single(bytes(data), KNOWN) is None
+
+
+def test_what_the_fast_path_refuses() -> None:
+    good = pymavlink_pack(ACK(245, 190, 0, 0), 0, 1, 1)
+    assert parse_single(good, KNOWN) == (1, 1, ACK.id, (245, 190, 0, 0))
+    assert parse_single(good[:-1], KNOWN) is None  # truncated
+    assert parse_single(good + good, KNOWN) is None  # two frames in one datagram
+    assert parse_single(b"", KNOWN) is None
+    signed = pymavlink_pack(ACK(245, 190, 0, 0), 0, 1, 1, key=bytes(32))
+    assert parse_single(signed, KNOWN) is None
+    v1 = pymavlink_pack(REQUEST_INT(245, 190, 1, 0), 0, 1, 1)
+    v1 = bytes([0xFE]) + v1[1:]
+    assert parse_single(v1, KNOWN) is None
+    heartbeat = pymavlink_pack(mavlink2.MAVLink_heartbeat_message(2, 12, 0, 0, 0, 3), 0, 1, 1)
+    assert parse_single(heartbeat, KNOWN) is None  # not a hot message
+    # A newer dialect's longer payload (extension fields we do not know) is left alone.
+    longer = bytearray(good[:10]) + bytes([245, 190, 0, 0, 9])
+    longer[1] = 5
+    assert parse_single(bytes(longer) + b"\x00\x00", KNOWN) is None
+
+
+# ---------------------------------------------------------------------- the client
+
+
+@pytest.fixture
+def vehicle_socket() -> Iterator[socket.socket]:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(5.0)
+    yield sock
+    sock.close()
+
+
+def _connection(port: int, key: bytes | None = None) -> Connection:
+    conn = Connection(f"udpout:127.0.0.1:{port}", signing_key=key)
+    conn.target_system, conn.target_component = 1, 1
+    return conn
+
+
+def test_client_sends_items_as_pymavlink_would_with_its_sequence_numbers(
+    vehicle_socket: socket.socket,
+) -> None:
+    conn = _connection(vehicle_socket.getsockname()[1])
+    try:
+        mav = conn.master.mav
+        first_seq = mav.seq
+        wp = MissionItem(seq=3, frame=6, command=16, x=473977420, y=85455940, z=30.0)
+        for n in range(3):
+            conn.send(Item(wp))
+            data, _ = vehicle_socket.recvfrom(300)
+            msg = ITEM_INT(1, 1, 3, 6, 16, 0, 1, 0.0, 0.0, 0.0, 0.0, 473977420, 85455940, 30.0, 0)
+            assert data == pymavlink_pack(msg, (first_seq + n) % 256, 245, 190)
+        assert mav.seq == (first_seq + 3) % 256
+    finally:
+        conn.close()
+
+
+def test_signed_client_sends_signed_items(vehicle_socket: socket.socket) -> None:
+    key = bytes(range(32))
+    conn = _connection(vehicle_socket.getsockname()[1], key=key)
+    try:
+        conn.send(Item(MissionItem(seq=0, frame=6, command=16)))
+        data, _ = vehicle_socket.recvfrom(300)
+    finally:
+        conn.close()
+    parser = mavlink2.MAVLink(None)
+    parser.signing.secret_key = key
+    msg = parser.decode(bytearray(data))
+    assert data[2] & mavlink2.MAVLINK_IFLAG_SIGNED
+    assert msg.get_type() == "MISSION_ITEM_INT"
+    assert parser.signing.goodsig_count == 1
+
+
+def _client_address(conn: Connection, vehicle: socket.socket) -> tuple[str, int]:
+    conn.send(
+        Item(MissionItem(seq=0, frame=6, command=16))
+    )  # udpout: the vehicle learns where we are
+    return vehicle.recvfrom(300)[1]  # type: ignore[no-any-return]
+
+
+def test_client_receives_requests_and_acks_meant_for_it(vehicle_socket: socket.socket) -> None:
+    conn = _connection(vehicle_socket.getsockname()[1])
+    try:
+        to = _client_address(conn, vehicle_socket)
+        vehicle_socket.sendto(pymavlink_pack(REQUEST_INT(245, 190, 5, 0), 0, 1, 1), to)
+        assert conn.receive(5.0) == Request(5, 0)
+        vehicle_socket.sendto(pymavlink_pack(REQUEST(245, 190, 6, 2), 1, 1, 1), to)
+        assert conn.receive(5.0) == Request(6, 2, legacy=True)
+        vehicle_socket.sendto(pymavlink_pack(ACK(245, 190, 4, 0), 2, 1, 1), to)
+        assert conn.receive(5.0) == Ack(4, 0)
+        # For another ground station, or from another vehicle: heard, not handed on.
+        vehicle_socket.sendto(pymavlink_pack(REQUEST_INT(9, 190, 5, 0), 3, 1, 1), to)
+        assert conn.receive(5.0) is None
+        vehicle_socket.sendto(pymavlink_pack(REQUEST_INT(245, 190, 5, 0), 4, 7, 1), to)
+        assert conn.receive(5.0) is None
+        assert "2x MISSION_REQUEST_INT from system 1 component 1" in conn.heard()
+        assert "1x MISSION_REQUEST_INT from system 7 component 1" in conn.heard()
+        # A bad CRC goes to pymavlink, which drops and counts it.
+        bad = bytearray(pymavlink_pack(REQUEST_INT(245, 190, 8, 0), 5, 1, 1))
+        bad[-1] ^= 0xFF
+        vehicle_socket.sendto(bytes(bad), to)
+        dropped = conn.dropped
+        assert conn.receive(5.0) is None
+        assert conn.dropped == dropped + 1
+        # Several frames in one datagram: pymavlink splits them, all are delivered.
+        two = pymavlink_pack(REQUEST_INT(245, 190, 9, 0), 6, 1, 1) + pymavlink_pack(
+            ACK(245, 190, 0, 0), 7, 1, 1
+        )
+        vehicle_socket.sendto(two, to)
+        assert conn.receive(5.0) == Request(9, 0)
+        assert conn.receive(5.0) == Ack(0, 0)
+    finally:
+        conn.close()
+
+
+def test_signed_client_refuses_unsigned_requests(vehicle_socket: socket.socket) -> None:
+    conn = _connection(vehicle_socket.getsockname()[1], key=bytes(range(32)))
+    try:
+        to = _client_address(conn, vehicle_socket)
+        vehicle_socket.sendto(pymavlink_pack(REQUEST_INT(245, 190, 5, 0), 0, 1, 1), to)
+        assert conn.receive(5.0) is None
+        assert conn.rejected_unsigned == 1
+    finally:
+        conn.close()
