@@ -18,9 +18,18 @@ import struct
 from collections.abc import Mapping
 from typing import Any
 
-from pymavlink.generator.mavcrc import x25crc
+from pymavlink.generator import mavcrc
 
-__all__ = ["HEADER_LEN", "STX_V2", "encode", "item_int_payload", "parse_single"]
+__all__ = [
+    "HEADER_LEN",
+    "STX_V2",
+    "crc_of",
+    "encode",
+    "encode_prepared",
+    "item_int_payload",
+    "parse_single",
+    "prepare",
+]
 
 STX_V2 = 0xFD
 #: Bytes before the payload: STX, len, incompat, compat, seq, sysid, compid, msgid (3).
@@ -28,24 +37,40 @@ HEADER_LEN = 10
 _CRC_LEN = 2
 #: The header after STX, which the CRC covers.
 _HEAD = struct.Struct("<BBBBBBHB")
+_CRC = struct.Struct("<H")
 #: MISSION_ITEM_INT's wire order (largest fields first, as MAVLink sorts them).
 _ITEM_INT = struct.Struct("<ffffiifHHBBBBBB")
+#: fastcrc's C CRC-16/MCRF4XX as pymavlink imports it; None when fastcrc is missing.
+_mcrf4xx = getattr(mavcrc, "mcrf4xx", None)
 
 
 def crc_of(head: bytes, tail: bytes) -> int:
     """X.25 CRC (CRC-16/MCRF4XX) of ``head + tail``, as MAVLink computes it."""
-    crc = x25crc(head)
+    if _mcrf4xx is not None:
+        return int(_mcrf4xx(tail, _mcrf4xx(head, 0xFFFF)))
+    crc = mavcrc.x25crc(head)
     crc.accumulate(tail)
     return int(crc.crc)
 
 
-def encode(msgid: int, crc_extra: int, payload: bytes, seq: int, sysid: int, compid: int) -> bytes:
-    """One unsigned MAVLink 2 frame; trailing zero bytes of ``payload`` are trimmed
-    (at least one byte stays), exactly as pymavlink does."""
+def prepare(crc_extra: int, payload: bytes) -> tuple[bytes, bytes]:
+    """``(body, tail)`` for :func:`encode_prepared`: the payload with its trailing zero
+    bytes trimmed (at least one byte stays, as pymavlink does), and body + CRC extra."""
     body = payload.rstrip(b"\x00") or payload[:1]
+    return body, body + bytes((crc_extra,))
+
+
+def encode_prepared(
+    msgid: int, body: bytes, tail: bytes, seq: int, sysid: int, compid: int
+) -> bytes:
+    """One unsigned MAVLink 2 frame from a :func:`prepare` result (pack once, send often)."""
     head = _HEAD.pack(len(body), 0, 0, seq, sysid, compid, msgid & 0xFFFF, msgid >> 16)
-    crc = crc_of(head, body + bytes((crc_extra,)))
-    return b"\xfd" + head + body + crc.to_bytes(2, "little")
+    return b"\xfd" + head + body + _CRC.pack(crc_of(head, tail))
+
+
+def encode(msgid: int, crc_extra: int, payload: bytes, seq: int, sysid: int, compid: int) -> bytes:
+    """One unsigned MAVLink 2 frame, byte-identical to pymavlink's ``pack``."""
+    return encode_prepared(msgid, *prepare(crc_extra, payload), seq, sysid, compid)
 
 
 def item_int_payload(item: Any, target_system: int, target_component: int) -> bytes:

@@ -29,7 +29,7 @@ from mavmission.errors import (
     TransferTimeout,
     VerificationError,
 )
-from mavmission.frames import encode, item_int_payload, parse_single
+from mavmission.frames import encode_prepared, item_int_payload, parse_single, prepare
 from mavmission.items import Mission, MissionItem, MissionType
 from mavmission.protocol import (
     ALL_TYPES,
@@ -293,8 +293,9 @@ class Connection:
         self._queue: list[Any] = []
         #: Hand-rolled framing for the hot messages; signed links stay with pymavlink,
         #: which signs and checks signatures.
-        #: id(item) -> (item, its MISSION_ITEM_INT payload, the targets it was packed for).
-        self._payloads: dict[int, tuple[MissionItem, bytes, tuple[int, int]]] = {}
+        #: id(item) -> (item, the targets it was packed for, its MISSION_ITEM_INT body and
+        #: tail as :func:`mavmission.frames.prepare` makes them).
+        self._payloads: dict[int, tuple[MissionItem, tuple[int, int], bytes, bytes]] = {}
         try:
             self.master: Any = mavutil.mavlink_connection(
                 self.endpoint.pymavlink,
@@ -384,15 +385,20 @@ class Connection:
         """MISSION_ITEM_INT with its payload packed once per upload, byte-identical to
         pymavlink's frame; pymavlink's sequence number and counters are kept."""
         cached = self._payloads.get(id(item))
-        if cached is None or cached[0] is not item or cached[2] != (ts, tc):
+        if cached is None or cached[0] is not item or cached[1] != (ts, tc):
             if len(self._payloads) > 100_000:  # ids of items long gone
                 self._payloads.clear()
-            cached = (item, item_int_payload(item, ts, tc), (ts, tc))
+            body, tail = prepare(self._fast_item.crc_extra, item_int_payload(item, ts, tc))
+            cached = (item, (ts, tc), body, tail)
             self._payloads[id(item)] = cached
-        mav, cls = self.master.mav, self._fast_item
-        frame = encode(cls.id, cls.crc_extra, cached[1], mav.seq, mav.srcSystem, mav.srcComponent)
-        with suppress(OSError):
+        mav = self.master.mav
+        frame = encode_prepared(
+            self._fast_item.id, cached[2], cached[3], mav.seq, mav.srcSystem, mav.srcComponent
+        )
+        try:  # noqa: SIM105 (suppress() costs a microsecond per item)
             self.master.write(frame)
+        except OSError:
+            pass  # a datagram that cannot leave is lost; timers recover
         mav.seq = (mav.seq + 1) % 256
         mav.total_packets_sent += 1
         mav.total_bytes_sent += len(frame)
