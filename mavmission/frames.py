@@ -15,7 +15,7 @@ pymavlink's parser, which also counts the bad frames.
 from __future__ import annotations
 
 import struct
-from collections.abc import Mapping
+from collections.abc import Iterable
 from typing import Any
 
 from pymavlink.generator import mavcrc
@@ -23,11 +23,11 @@ from pymavlink.generator import mavcrc
 __all__ = [
     "HEADER_LEN",
     "STX_V2",
+    "SingleFrameParser",
     "crc_of",
     "encode",
     "encode_prepared",
     "item_int_payload",
-    "parse_single",
     "prepare",
 ]
 
@@ -94,32 +94,36 @@ def item_int_payload(item: Any, target_system: int, target_component: int) -> by
     )
 
 
-def parse_single(
-    data: bytes, known: Mapping[int, Any]
-) -> tuple[int, int, int, tuple[Any, ...]] | None:
-    """``(sysid, compid, msgid, fields)`` if ``data`` is exactly one good unsigned MAVLink 2
-    frame of a message class in ``known`` (by id); ``None`` for anything else.
+class SingleFrameParser:
+    """Decodes a datagram that is exactly one good unsigned MAVLink 2 frame of one of
+    ``classes`` (pymavlink message classes); :meth:`parse` says None to anything else."""
 
-    ``fields`` are in the class's wire order (``ordered_fieldnames``); a payload shortened
-    by MAVLink 2's zero trimming is padded back, as pymavlink does.
-    """
-    n = len(data)
-    if n < HEADER_LEN + _CRC_LEN or data[0] != STX_V2 or data[2] != 0:
-        return None  # too short, MAVLink 1, or incompat flags (signed)
-    plen = data[1]
-    if n != HEADER_LEN + plen + _CRC_LEN:
-        return None  # truncated, or more than one frame
-    msgid = data[7] | data[8] << 8 | data[9] << 16
-    cls = known.get(msgid)
-    if cls is None:
-        return None
-    unpacker: struct.Struct = cls.unpacker
-    if plen > unpacker.size:
-        return None
-    end = HEADER_LEN + plen
-    if crc_of(data[1:end], bytes((cls.crc_extra,))) != data[end] | data[end + 1] << 8:
-        return None
-    payload = data[HEADER_LEN:end]
-    if plen < unpacker.size:
-        payload += bytes(unpacker.size - plen)
-    return data[5], data[6], msgid, unpacker.unpack(payload)
+    def __init__(self, classes: Iterable[Any]) -> None:
+        self._known: dict[int, tuple[bytes, struct.Struct, int]] = {
+            cls.id: (bytes((cls.crc_extra,)), cls.unpacker, cls.unpacker.size) for cls in classes
+        }
+
+    def parse(self, data: bytes) -> tuple[int, int, int, tuple[Any, ...]] | None:
+        """``(sysid, compid, msgid, fields)``, fields in the class's wire order
+        (``ordered_fieldnames``); a payload shortened by MAVLink 2's zero trimming is
+        padded back, as pymavlink does."""
+        n = len(data)
+        if n < HEADER_LEN + _CRC_LEN or data[0] != STX_V2 or data[2] != 0:
+            return None  # too short, MAVLink 1, or incompat flags (signed)
+        plen = data[1]
+        if n != HEADER_LEN + plen + _CRC_LEN:
+            return None  # truncated, or more than one frame
+        msgid = data[7] | data[8] << 8 | data[9] << 16
+        spec = self._known.get(msgid)
+        if spec is None:
+            return None
+        extra, unpacker, size = spec
+        if plen > size:
+            return None  # a newer dialect's extension fields: pymavlink's business
+        end = HEADER_LEN + plen
+        if crc_of(data[1:end], extra) != data[end] | data[end + 1] << 8:
+            return None
+        payload = data[HEADER_LEN:end]
+        if plen < size:
+            payload += bytes(size - plen)
+        return data[5], data[6], msgid, unpacker.unpack(payload)

@@ -29,7 +29,7 @@ from mavmission.errors import (
     TransferTimeout,
     VerificationError,
 )
-from mavmission.frames import encode_prepared, item_int_payload, parse_single, prepare
+from mavmission.frames import SingleFrameParser, encode_prepared, item_int_payload, prepare
 from mavmission.items import Mission, MissionItem, MissionType
 from mavmission.protocol import (
     ALL_TYPES,
@@ -317,9 +317,8 @@ class Connection:
         # with pymavlink, which signs and checks signatures.
         fast = {} if signing_key is not None else _fast_classes(self.master.mav)
         self._fast_item: Any = fast.get("MISSION_ITEM_INT")
-        self._fast_rx: dict[int, Any] = {
-            cls.id: cls for name, cls in fast.items() if name != "MISSION_ITEM_INT"
-        }
+        hot_in = [cls for name, cls in fast.items() if name != "MISSION_ITEM_INT"]
+        self._fast_rx = SingleFrameParser(hot_in) if hot_in else None
         self._fast_kind: dict[int, str] = {
             cls.id: name for name, cls in fast.items() if name != "MISSION_ITEM_INT"
         }
@@ -453,7 +452,7 @@ class Connection:
     def _decode_fast(self, data: bytes) -> Message | _Slow | None:
         """MISSION_REQUEST(_INT) and MISSION_ACK straight from the datagram (the upload's
         hot path, see :mod:`mavmission.frames`); ``_SLOW`` for anything else."""
-        parsed = parse_single(data, self._fast_rx)
+        parsed = self._fast_rx.parse(data) if self._fast_rx is not None else None
         if parsed is None:
             return _SLOW
         sysid, compid, msgid, f = parsed
@@ -487,7 +486,7 @@ class Connection:
 
     def receive(self, timeout_s: float) -> Message | None:
         """Wait up to ``timeout_s`` for one message meant for us, as a protocol message."""
-        if self._udp and self._fast_rx and not self._queue:
+        if self._udp and self._fast_rx is not None and not self._queue:
             data = self._datagram(timeout_s)
             if data is None:
                 return None
@@ -643,7 +642,13 @@ class Connection:
             else:
                 msg = self.receive(min(deadline, self._next_heartbeat) - now)
                 if msg is not None:
+                    early = op.reply_to(msg)
+                    if early is not None:  # the vehicle waits for it: send before bookkeeping
+                        self.send(Item(early))
                     for out in op.receive(msg):
+                        if early is not None and isinstance(out, Item) and out.item is early:
+                            early = None  # sent already
+                            continue
                         self.send(out)
             if progress is not None and op.progress != shown:
                 shown = op.progress

@@ -400,6 +400,16 @@ class Operation:
     def receive(self, msg: Message) -> list[Message]:
         raise NotImplementedError
 
+    def reply_to(self, msg: Message) -> MissionItem | None:
+        """The item :meth:`receive` will answer ``msg`` with, and nothing else, if it will.
+
+        Changes no state. The transport may send that item *before* calling
+        :meth:`receive` (and then skips it in the answer), so the vehicle gets its item
+        while the bookkeeping runs: on a fast link that bookkeeping is a large part of the
+        round trip.
+        """
+        return None
+
     def poll(self) -> list[Message]:
         """Act on expired timers: resend, or give up after ``silence_s`` without progress."""
         if self.finished:
@@ -528,6 +538,17 @@ class UploadOp(Operation):
         if isinstance(msg, Ack) and self._matches(msg.mission_type):
             return self._on_ack(msg)
         return []
+
+    def reply_to(self, msg: Message) -> MissionItem | None:
+        # Every in-range request of our list is answered with exactly its item (_on_request).
+        if (
+            isinstance(msg, Request)
+            and not self.finished
+            and msg.mission_type == self.mission_type
+            and 0 <= msg.seq < self.count
+        ):
+            return self.items[msg.seq]
+        return None
 
     def poll(self) -> list[Message]:
         if (

@@ -14,16 +14,16 @@ from hypothesis import strategies as st
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink2
 
-from mavmission.frames import encode, item_int_payload, parse_single
+from mavmission.frames import SingleFrameParser, encode, item_int_payload
 from mavmission.items import MissionItem
 from mavmission.link import Connection
-from mavmission.protocol import Ack, Item, Request
+from mavmission.protocol import Ack, Item, Request, UploadOp
 
 REQUEST_INT = mavlink2.MAVLink_mission_request_int_message
 REQUEST = mavlink2.MAVLink_mission_request_message
 ACK = mavlink2.MAVLink_mission_ack_message
 ITEM_INT = mavlink2.MAVLink_mission_item_int_message
-KNOWN = {cls.id: cls for cls in (REQUEST_INT, REQUEST, ACK)}
+PARSER = SingleFrameParser([REQUEST_INT, REQUEST, ACK])
 
 u8 = st.integers(0, 255)
 f32 = st.floats(width=32, allow_nan=True, allow_infinity=True)
@@ -93,7 +93,7 @@ def test_requests_and_acks_parse_as_pymavlink_decodes_them(
 ) -> None:
     # Constructors take the XML order: target_system, target_component, seq or type, ...
     data = pymavlink_pack(kind(b, c, a if kind is not ACK else a % 256, d), seq, sysid, compid)
-    parsed = parse_single(data, KNOWN)
+    parsed = PARSER.parse(data)
     assert parsed is not None
     decoded = mavlink2.MAVLink(None).decode(bytearray(data))
     assert parsed[:3] == (sysid, compid, kind.id)
@@ -106,26 +106,27 @@ def test_any_corrupted_byte_is_left_to_pymavlink(index: int, flip: int) -> None:
     data = bytearray(pymavlink_pack(REQUEST_INT(245, 190, 7, 0), 3, 1, 1))
     assert len(data) == 16  # 10 header + 4 payload (zero mission_type trimmed) + 2 CRC
     data[index] ^= flip
-    assert parse_single(bytes(data), KNOWN) is None
+    assert PARSER.parse(bytes(data)) is None
 
 
 def test_what_the_fast_path_refuses() -> None:
     good = pymavlink_pack(ACK(245, 190, 0, 0), 0, 1, 1)
-    assert parse_single(good, KNOWN) == (1, 1, ACK.id, (245, 190, 0, 0))
-    assert parse_single(good[:-1], KNOWN) is None  # truncated
-    assert parse_single(good + good, KNOWN) is None  # two frames in one datagram
-    assert parse_single(b"", KNOWN) is None
+    assert PARSER.parse(good) == (1, 1, ACK.id, (245, 190, 0, 0))
+    assert PARSER.parse(good[:-1]) is None  # truncated
+    assert PARSER.parse(good + good) is None  # two frames in one datagram
+    assert PARSER.parse(b"") is None
     signed = pymavlink_pack(ACK(245, 190, 0, 0), 0, 1, 1, key=bytes(32))
-    assert parse_single(signed, KNOWN) is None
+    assert PARSER.parse(signed) is None
     v1 = pymavlink_pack(REQUEST_INT(245, 190, 1, 0), 0, 1, 1)
     v1 = bytes([0xFE]) + v1[1:]
-    assert parse_single(v1, KNOWN) is None
+    assert PARSER.parse(v1) is None
     heartbeat = pymavlink_pack(mavlink2.MAVLink_heartbeat_message(2, 12, 0, 0, 0, 3), 0, 1, 1)
-    assert parse_single(heartbeat, KNOWN) is None  # not a hot message
+    assert PARSER.parse(heartbeat) is None  # not a hot message
     # A newer dialect's longer payload (extension fields we do not know) is left alone.
-    longer = bytearray(good[:10]) + bytes([245, 190, 0, 0, 9])
-    longer[1] = 5
-    assert parse_single(bytes(longer) + b"\x00\x00", KNOWN) is None
+    longer = encode(ACK.id, ACK.crc_extra, bytes([245, 190, 0, 0, 9]), 0, 1, 1)
+    assert longer[1] == 5
+    assert mavlink2.MAVLink(None).decode(bytearray(longer)).get_type() == "MISSION_ACK"
+    assert PARSER.parse(longer) is None
 
 
 # ---------------------------------------------------------------------- the client
@@ -231,3 +232,53 @@ def test_signed_client_refuses_unsigned_requests(vehicle_socket: socket.socket) 
         assert conn.rejected_unsigned == 1
     finally:
         conn.close()
+
+
+# ---------------------------------------------------------------------- early replies
+
+events = st.lists(
+    st.one_of(
+        st.builds(Request, st.integers(-2, 8), st.sampled_from([0, 1]), st.booleans()),
+        st.builds(Ack, st.sampled_from([0, 13, 4]), st.sampled_from([0, 1])),
+        st.floats(0.0, 2.0),  # the clock advances and timers fire
+    ),
+    max_size=40,
+)
+
+
+class Clock:
+    now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def _state(op: UploadOp) -> dict[str, object]:
+    return {**vars(op), "_rto": dict(vars(op._rto))}
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(0, 6), script=events)
+def test_an_early_reply_is_exactly_what_receive_answers(
+    n: int, script: list[Request | Ack | float]
+) -> None:
+    """The transport sends reply_to(msg) before receive(msg) and then skips it: that is
+    right only if receive answers with exactly that item, and reply_to changes nothing."""
+    clock = Clock()
+    sent = [MissionItem(seq=i, frame=6, command=16, x=i) for i in range(n)]
+    op = UploadOp(sent, clock=clock)
+    op.start()
+    for event in script:
+        if isinstance(event, float):
+            clock.now += event
+            op.poll()
+            continue
+        before = _state(op)
+        early = op.reply_to(event)
+        assert _state(op) == before
+        out = op.receive(event)
+        if early is not None:
+            assert out == [Item(early)]
+            assert early is op.items[event.seq]  # type: ignore[union-attr]
+        elif isinstance(event, Request):
+            assert out == []  # finished, out of range, or another list's request
