@@ -293,9 +293,10 @@ class Connection:
         self._queue: list[Any] = []
         #: Hand-rolled framing for the hot messages; signed links stay with pymavlink,
         #: which signs and checks signatures.
-        #: id(item) -> (item, the targets it was packed for, its MISSION_ITEM_INT body and
-        #: tail as :func:`mavmission.frames.prepare` makes them).
-        self._payloads: dict[int, tuple[MissionItem, tuple[int, int], bytes, bytes]] = {}
+        self._udpout = self.endpoint.kind == "udpout"
+        #: id(item) -> (item, the target system and component it was packed for, its
+        #: MISSION_ITEM_INT body and tail as :func:`mavmission.frames.prepare` makes them).
+        self._payloads: dict[int, tuple[MissionItem, int, int, bytes, bytes]] = {}
         try:
             self.master: Any = mavutil.mavlink_connection(
                 self.endpoint.pymavlink,
@@ -384,18 +385,21 @@ class Connection:
         """MISSION_ITEM_INT with its payload packed once per upload, byte-identical to
         pymavlink's frame; pymavlink's sequence number and counters are kept."""
         cached = self._payloads.get(id(item))
-        if cached is None or cached[0] is not item or cached[1] != (ts, tc):
+        if cached is None or cached[0] is not item or cached[1] != ts or cached[2] != tc:
             if len(self._payloads) > 100_000:  # ids of items long gone
                 self._payloads.clear()
             body, tail = prepare(self._fast_item.crc_extra, item_int_payload(item, ts, tc))
-            cached = (item, (ts, tc), body, tail)
+            cached = (item, ts, tc, body, tail)
             self._payloads[id(item)] = cached
-        mav = self.master.mav
+        mav, master = self.master.mav, self.master
         frame = encode_prepared(
-            self._fast_item.id, cached[2], cached[3], mav.seq, mav.srcSystem, mav.srcComponent
+            self._fast_item.id, cached[3], cached[4], mav.seq, mav.srcSystem, mav.srcComponent
         )
-        try:  # noqa: SIM105 (suppress() costs a microsecond per item)
-            self.master.write(frame)
+        try:
+            if self._udpout:  # what pymavlink's write() does for udpout, less its checks
+                master.port.sendto(frame, master.destination_addr)
+            else:
+                master.write(frame)
         except OSError:
             pass  # a datagram that cannot leave is lost; timers recover
         mav.seq = (mav.seq + 1) % 256
@@ -644,7 +648,10 @@ class Connection:
                 if msg is not None:
                     early = op.reply_to(msg)
                     if early is not None:  # the vehicle waits for it: send before bookkeeping
-                        self.send(Item(early))
+                        if self._fast_item is not None:
+                            self._send_item_fast(early, self.target_system, self.target_component)
+                        else:
+                            self.send(Item(early))
                     for out in op.receive(msg):
                         if early is not None and isinstance(out, Item) and out.item is early:
                             early = None  # sent already

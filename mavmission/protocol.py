@@ -212,8 +212,11 @@ class _Rto:
         self.backoff = 1
         self.consecutive = 0
         self._recent: deque[float] = deque(maxlen=self.WINDOW)
+        #: ``value``, computed once per change: it is read on every loop of the transport.
+        self._value: float | None = None
 
     def sample(self, rtt: float) -> None:
+        self._value = None
         if self.srtt is None:
             self.srtt, self.rttvar = rtt, rtt / 2
         else:
@@ -224,6 +227,11 @@ class _Rto:
 
     @property
     def value(self) -> float:
+        if self._value is None:
+            self._value = self._compute()
+        return self._value
+
+    def _compute(self) -> float:
         t = self.timing
         if self.srtt is None:
             base = t.rto_initial_s
@@ -240,9 +248,11 @@ class _Rto:
     FAST = 4
 
     def progress(self) -> None:
+        self._value = None
         self.consecutive = 0
 
     def timed_out(self) -> None:
+        self._value = None
         self.consecutive += 1
         # Capped low: on a lossy link most timeouts are losses, not congestion, and with
         # 50 % round-trip loss an uncapped doubling makes the expected wait per item diverge.
