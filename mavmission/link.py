@@ -297,6 +297,9 @@ class Connection:
         #: id(item) -> (item, the target system and component it was packed for, its
         #: MISSION_ITEM_INT body and tail as :func:`mavmission.frames.prepare` makes them).
         self._payloads: dict[int, tuple[MissionItem, int, int, bytes, bytes]] = {}
+        #: (item, target system, target component, sequence number, frame): see
+        #: :meth:`_prepare_item`.
+        self._next_frame: tuple[MissionItem, int, int, int, bytes] | None = None
         try:
             self.master: Any = mavutil.mavlink_connection(
                 self.endpoint.pymavlink,
@@ -381,9 +384,8 @@ class Connection:
         elif isinstance(msg, SetCurrent):
             self._send_raw(lambda mav: mav.mission_set_current_send(ts, tc, msg.seq))
 
-    def _send_item_fast(self, item: MissionItem, ts: int, tc: int) -> None:
-        """MISSION_ITEM_INT with its payload packed once per upload, byte-identical to
-        pymavlink's frame; pymavlink's sequence number and counters are kept."""
+    def _item_frame(self, item: MissionItem, ts: int, tc: int, seq: int) -> bytes:
+        """MISSION_ITEM_INT as pymavlink would pack it, its payload packed once per item."""
         cached = self._payloads.get(id(item))
         if cached is None or cached[0] is not item or cached[1] != ts or cached[2] != tc:
             if len(self._payloads) > 100_000:  # ids of items long gone
@@ -391,10 +393,27 @@ class Connection:
             body, tail = prepare(self._fast_item.crc_extra, item_int_payload(item, ts, tc))
             cached = (item, ts, tc, body, tail)
             self._payloads[id(item)] = cached
-        mav, master = self.master.mav, self.master
-        frame = encode_prepared(
-            self._fast_item.id, cached[3], cached[4], mav.seq, mav.srcSystem, mav.srcComponent
+        mav = self.master.mav
+        return encode_prepared(
+            self._fast_item.id, cached[3], cached[4], seq, mav.srcSystem, mav.srcComponent
         )
+
+    def _prepare_item(self, item: MissionItem) -> None:
+        """Build the frame for the item the vehicle will most likely ask for next, while it
+        is still busy with the last one, so that answering costs only a lookup."""
+        ts, tc, seq = self.target_system, self.target_component, self.master.mav.seq
+        self._next_frame = (item, ts, tc, seq, self._item_frame(item, ts, tc, seq))
+
+    def _send_item_fast(self, item: MissionItem, ts: int, tc: int) -> None:
+        """MISSION_ITEM_INT byte-identical to pymavlink's frame; pymavlink's sequence number
+        and counters are kept."""
+        mav, master = self.master.mav, self.master
+        ready = self._next_frame
+        if ready is not None and ready[0] is item and ready[1:4] == (ts, tc, mav.seq):
+            frame = ready[4]
+        else:
+            frame = self._item_frame(item, ts, tc, mav.seq)
+        self._next_frame = None
         try:
             if self._udpout:  # what pymavlink's write() does for udpout, less its checks
                 master.port.sendto(frame, master.destination_addr)
@@ -652,11 +671,16 @@ class Connection:
                             self._send_item_fast(early, self.target_system, self.target_component)
                         else:
                             self.send(Item(early))
+                    answered = early
                     for out in op.receive(msg):
                         if early is not None and isinstance(out, Item) and out.item is early:
                             early = None  # sent already
                             continue
                         self.send(out)
+                    if answered is not None and self._fast_item is not None:
+                        after = op.reply_to(Request(answered.seq + 1, answered.mission_type))
+                        if after is not None:
+                            self._prepare_item(after)
             if progress is not None and op.progress != shown:
                 shown = op.progress
                 progress(phase, *shown)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import socket
 from collections.abc import Iterator
+from typing import Any
 
 import pytest
 from hypothesis import given, settings
@@ -282,3 +283,72 @@ def test_an_early_reply_is_exactly_what_receive_answers(
             assert early is op.items[event.seq]  # type: ignore[union-attr]
         elif isinstance(event, Request):
             assert out == []  # finished, out of range, or another list's request
+
+
+# ---------------------------------------------------------------------- a whole upload
+
+
+@pytest.mark.parametrize("heartbeat_between", [False, True])
+def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
+    vehicle_socket: socket.socket, heartbeat_between: bool
+) -> None:
+    """A scripted vehicle drives a whole upload; every item frame must be exactly what
+    pymavlink packs, with consecutive sequence numbers, also when a heartbeat slips in
+    between an item prepared in advance and the request for it."""
+    import threading
+
+    sent = [
+        MissionItem(seq=i, frame=6, command=16, param4=float(i), x=473977420 + i, z=30.0)
+        for i in range(6)
+    ]
+    conn = _connection(vehicle_socket.getsockname()[1])
+    conn.heartbeat_interval_s = 0.002 if heartbeat_between else 1.0
+    op = UploadOp(sent)
+    errors: list[BaseException] = []
+
+    def drive() -> None:
+        try:
+            conn.run(op)
+        except BaseException as exc:  # surfaced below
+            errors.append(exc)
+
+    parser = mavlink2.MAVLink(None)
+    last_seq: list[int] = []
+
+    def next_frame() -> tuple[bytes, Any, tuple[str, int]]:
+        data, addr = vehicle_socket.recvfrom(300)
+        if last_seq:
+            assert data[4] == (last_seq[-1] + 1) % 256  # no gap, no repeat
+        last_seq.append(data[4])
+        return data, parser.decode(bytearray(data)), addr
+
+    def next_mission_frame() -> tuple[bytes, Any, tuple[str, int]]:
+        while True:
+            data, msg, addr = next_frame()
+            if msg.get_type() != "HEARTBEAT":
+                return data, msg, addr
+
+    thread = threading.Thread(target=drive, daemon=True)
+    thread.start()
+    try:
+        _, count, to = next_mission_frame()
+        assert count.get_type() == "MISSION_COUNT" and count.count == 6
+        for i in range(6):
+            if heartbeat_between:  # the item for i is prepared; let a heartbeat pass first
+                while next_frame()[1].get_type() != "HEARTBEAT":
+                    pass
+            vehicle_socket.sendto(pymavlink_pack(REQUEST_INT(245, 190, i, 0), i, 1, 1), to)
+            data, _, _ = next_mission_frame()
+            w = sent[i]
+            expected = ITEM_INT(
+                1, 1, w.seq, w.frame, w.command, w.current, w.autocontinue,
+                w.param1, w.param2, w.param3, w.param4, w.x, w.y, w.z, 0,
+            )  # fmt: skip
+            assert data == pymavlink_pack(expected, data[4], 245, 190)
+        vehicle_socket.sendto(pymavlink_pack(ACK(245, 190, 0, 0), 6, 1, 1), to)
+        thread.join(5.0)
+        assert not thread.is_alive() and not errors
+        assert op.state.name == "DONE"
+    finally:
+        conn.close()
+        thread.join(5.0)
