@@ -319,7 +319,8 @@ class Connection:
             )
         # Hand-rolled framing for the hot messages (mavmission.frames); a signed link stays
         # with pymavlink, which signs and checks signatures.
-        fast = {} if signing_key is not None else _fast_classes(self.master.mav)
+        hooked = self.master.mav.send_callback is not None  # someone watches pymavlink's send
+        fast = {} if signing_key is not None or hooked else _fast_classes(self.master.mav)
         self._fast_item: Any = fast.get("MISSION_ITEM_INT")
         hot_in = [cls for name, cls in fast.items() if name != "MISSION_ITEM_INT"]
         self._fast_rx = SingleFrameParser(hot_in) if hot_in else None
