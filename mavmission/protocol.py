@@ -212,8 +212,11 @@ class _Rto:
         self.backoff = 1
         self.consecutive = 0
         self._recent: deque[float] = deque(maxlen=self.WINDOW)
+        #: ``value``, computed once per change: it is read on every loop of the transport.
+        self._value: float | None = None
 
     def sample(self, rtt: float) -> None:
+        self._value = None
         if self.srtt is None:
             self.srtt, self.rttvar = rtt, rtt / 2
         else:
@@ -224,6 +227,11 @@ class _Rto:
 
     @property
     def value(self) -> float:
+        if self._value is None:
+            self._value = self._compute()
+        return self._value
+
+    def _compute(self) -> float:
         t = self.timing
         if self.srtt is None:
             base = t.rto_initial_s
@@ -240,9 +248,11 @@ class _Rto:
     FAST = 4
 
     def progress(self) -> None:
+        self._value = None
         self.consecutive = 0
 
     def timed_out(self) -> None:
+        self._value = None
         self.consecutive += 1
         # Capped low: on a lossy link most timeouts are losses, not congestion, and with
         # 50 % round-trip loss an uncapped doubling makes the expected wait per item diverge.
@@ -400,6 +410,16 @@ class Operation:
     def receive(self, msg: Message) -> list[Message]:
         raise NotImplementedError
 
+    def reply_to(self, msg: Message) -> MissionItem | None:
+        """The item :meth:`receive` will answer ``msg`` with, and nothing else, if it will.
+
+        Changes no state. The transport may send that item *before* calling
+        :meth:`receive` (and then skips it in the answer), so the vehicle gets its item
+        while the bookkeeping runs: on a fast link that bookkeeping is a large part of the
+        round trip.
+        """
+        return None
+
     def poll(self) -> list[Message]:
         """Act on expired timers: resend, or give up after ``silence_s`` without progress."""
         if self.finished:
@@ -528,6 +548,17 @@ class UploadOp(Operation):
         if isinstance(msg, Ack) and self._matches(msg.mission_type):
             return self._on_ack(msg)
         return []
+
+    def reply_to(self, msg: Message) -> MissionItem | None:
+        # Every in-range request of our list is answered with exactly its item (_on_request).
+        if (
+            isinstance(msg, Request)
+            and not self.finished
+            and msg.mission_type == self.mission_type
+            and 0 <= msg.seq < self.count
+        ):
+            return self.items[msg.seq]
+        return None
 
     def poll(self) -> list[Message]:
         if (
