@@ -18,7 +18,6 @@ tested against *every* obstacle, and the returned path is re-checked exactly.
 from __future__ import annotations
 
 import heapq
-import itertools
 import math
 import time
 from collections.abc import Callable
@@ -39,15 +38,7 @@ def near_guides(obs: Obstacles, guides: list[list[Vec]], count: int) -> Vec:
     """Indices (into ``obs``'s sorted arrays) of the ``count`` discs nearest the guide paths."""
     if obs.n <= count:
         return np.arange(obs.n)
-    best = np.full(obs.n, np.inf)
-    for path in guides:
-        for a, b in itertools.pairwise(path):
-            d = b - a
-            dd = float(d @ d)
-            rel = obs.c - a
-            t = np.clip(rel @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(obs.n)
-            dist = np.hypot(*(rel - t[:, None] * d).T) - obs.r
-            np.minimum(best, dist, out=best)
+    best = np.min([obs.path_gaps(path)[0] for path in guides], axis=0)
     return np.sort(np.argsort(best, kind="stable")[:count])
 
 

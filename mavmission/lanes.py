@@ -19,7 +19,6 @@ they force, counted over the crossing graph).
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable
 from typing import Any
@@ -525,19 +524,7 @@ def touched_discs(obs: Obstacles, guides: list[list[Vec]], tol: float, limit: in
         return np.zeros(0, int)
     found: list[Vec] = []
     for path in guides:
-        best = np.full(obs.n, np.inf)
-        pos = np.zeros(obs.n)
-        run = 0.0
-        for a, b in itertools.pairwise(path):
-            d = b - a
-            dd = float(d @ d)
-            rel = obs.c - a
-            t = np.clip(rel @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(obs.n)
-            dist = np.hypot(*(rel - t[:, None] * d).T) - obs.r
-            closer = dist < best
-            best = np.where(closer, dist, best)
-            pos = np.where(closer, run + t * math.sqrt(dd), pos)
-            run += math.sqrt(dd)
+        best, pos = obs.path_gaps(path)
         hit = np.nonzero(best < tol)[0]
         found.append(hit[np.argsort(pos[hit], kind="stable")])
     # Interleave the guides, then thin evenly along each to the limit.

@@ -10,6 +10,7 @@ checker in :mod:`mavmission.geometry` has the last word anyway.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -298,6 +299,25 @@ class Obstacles:
             hit = dist2 < self.r2[disc]
             blocked[tgt[hit]] = True
         return ok & ~blocked
+
+    def path_gaps(self, path: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Per obstacle: clearance to the polyline (negative inside), and the arc length
+        along the polyline of its nearest point. 2D or 3D, O(N x segments)."""
+        best = np.full(self.n, np.inf)
+        pos = np.zeros(self.n)
+        run = 0.0
+        for a, b in itertools.pairwise(path):
+            d = b - a
+            dd = float(d @ d)
+            rel = self.c - a
+            t = np.clip(rel @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(self.n)
+            off = rel - t[:, None] * d
+            dist = (np.hypot(*off.T) if self.dim == 2 else np.linalg.norm(off, axis=1)) - self.r
+            closer = dist < best
+            best = np.where(closer, dist, best)
+            pos = np.where(closer, run + t * math.sqrt(dd), pos)
+            run += math.sqrt(dd)
+        return best, pos
 
     # ------------------------------------------------------------------ rays
 
