@@ -137,3 +137,27 @@ def test_lane_stage_only_ever_lowers_the_cost(monkeypatch: pytest.MonkeyPatch) -
     assert check_path(with_lanes.waypoints, prob.centers, prob.radii, bounds=prob.bounds).ok
     assert with_lanes.cost <= without.cost + 1e-9
     assert with_lanes.cost >= with_lanes.lower_bound
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1), st.sampled_from([0.0, 3.0, 10.0, 40.0]))
+def test_large_random_maps_give_valid_deterministic_paths(seed: int, tc: float) -> None:
+    # Above CHORD_MAX_N obstacles, so the lane search runs.
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(optimal.CHORD_MAX_N + 1, 160))
+    prob = Problem(
+        start=(2.0, float(rng.uniform(5, 95))),
+        goal=(98.0, float(rng.uniform(5, 95))),
+        centers=rng.uniform(8, 92, size=(n, 2)),
+        radii=rng.uniform(0.5, 4.0, size=n),
+        bounds=((0.0, 0.0), (100.0, 100.0)),
+        turn_cost=tc,
+        time_limit=30.0,
+    )
+    res = plan_optimal(prob)
+    if not res.found:
+        assert res.status.value in ("no_path", "exhausted")
+        return
+    assert check_path(res.waypoints, prob.centers, prob.radii, bounds=prob.bounds).ok
+    assert res.cost >= res.lower_bound - 1e-9
+    assert plan_optimal(prob).waypoints == res.waypoints
