@@ -363,6 +363,13 @@ def prune_lines(
     return lines.take(keep)
 
 
+def _turn_price(tc: float, turns: Vec) -> Vec:
+    """``tc x turns`` with an unreachable line (inf turns) priced inf even when tc = 0."""
+    return np.asarray(
+        np.where(np.isfinite(turns), tc * np.where(np.isfinite(turns), turns, 0), np.inf)
+    )
+
+
 def _turns_to(m: int, a: Vec, b: Vec, roots: Vec) -> Vec:
     """Fewest line changes from each line to one of ``roots`` (inf when none)."""
     dist = np.full(m, np.inf)
@@ -425,7 +432,7 @@ def lane_search(
         if through is not None:
             base = np.maximum(base, through(x))
         turns = 1 + np.minimum(st[a] + gt[b], st[b] + gt[a])
-        keep = base + tc * turns < ub - 1e-9
+        keep = base + _turn_price(tc, turns) < ub - 1e-9
         a, b, ta, tb = a[keep], b[keep], ta[keep], tb[keep]
     nx = len(a)
     # Events: both ends of every crossing, plus the start on start lines and the goal on goal
@@ -456,7 +463,7 @@ def lane_search(
     # Cost still to pay from an event: the distance, plus the fewest turns from its line to a
     # goal line over the crossing graph (breadth-first from the goal lines).
     hturns = _turns_to(m, a, b, g_lines)
-    h_goal = np.hypot(*(goal[None, :] - xy).T) + tc * hturns[seg]
+    h_goal = np.hypot(*(goal[None, :] - xy).T) + _turn_price(tc, hturns[seg])
     lab = np.where(is_start, 0.0, np.inf)
     came = np.full(ne, -1)  # event whose arrival turned onto this one
     arr_from = np.full(ne, -1)  # event whose label the arrival at this one came from

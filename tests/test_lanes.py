@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from mavmission import optimal
@@ -141,6 +141,8 @@ def test_lane_stage_only_ever_lowers_the_cost(monkeypatch: pytest.MonkeyPatch) -
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 2**31 - 1), st.sampled_from([0.0, 3.0, 10.0, 40.0]))
+@example(695, 0.0)  # free turns and unreachable lines: inf turns x 0 must not be NaN
+@example(696, 0.0)
 def test_large_random_maps_give_valid_deterministic_paths(seed: int, tc: float) -> None:
     # Above CHORD_MAX_N obstacles, so the lane search runs.
     rng = np.random.default_rng(seed)
