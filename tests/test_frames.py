@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import socket
-from collections.abc import Iterator
 from typing import Any
 
 import pytest
@@ -133,15 +132,6 @@ def test_what_the_fast_path_refuses() -> None:
 # ---------------------------------------------------------------------- the client
 
 
-@pytest.fixture
-def vehicle_socket() -> Iterator[socket.socket]:
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    sock.settimeout(5.0)
-    yield sock
-    sock.close()
-
-
 def _connection(port: int, key: bytes | None = None) -> Connection:
     conn = Connection(f"udpout:127.0.0.1:{port}", signing_key=key)
     conn.target_system, conn.target_component = 1, 1
@@ -149,16 +139,16 @@ def _connection(port: int, key: bytes | None = None) -> Connection:
 
 
 def test_client_sends_items_as_pymavlink_would_with_its_sequence_numbers(
-    vehicle_socket: socket.socket,
+    udp_peer: socket.socket,
 ) -> None:
-    conn = _connection(vehicle_socket.getsockname()[1])
+    conn = _connection(udp_peer.getsockname()[1])
     try:
         mav = conn.master.mav
         first_seq = mav.seq
         wp = MissionItem(seq=3, frame=6, command=16, x=473977420, y=85455940, z=30.0)
         for n in range(3):
             conn.send(Item(wp))
-            data, _ = vehicle_socket.recvfrom(300)
+            data, _ = udp_peer.recvfrom(300)
             msg = ITEM_INT(1, 1, 3, 6, 16, 0, 1, 0.0, 0.0, 0.0, 0.0, 473977420, 85455940, 30.0, 0)
             assert data == pymavlink_pack(msg, (first_seq + n) % 256, 245, 190)
         assert mav.seq == (first_seq + 3) % 256
@@ -166,12 +156,12 @@ def test_client_sends_items_as_pymavlink_would_with_its_sequence_numbers(
         conn.close()
 
 
-def test_signed_client_sends_signed_items(vehicle_socket: socket.socket) -> None:
+def test_signed_client_sends_signed_items(udp_peer: socket.socket) -> None:
     key = bytes(range(32))
-    conn = _connection(vehicle_socket.getsockname()[1], key=key)
+    conn = _connection(udp_peer.getsockname()[1], key=key)
     try:
         conn.send(Item(MissionItem(seq=0, frame=6, command=16)))
-        data, _ = vehicle_socket.recvfrom(300)
+        data, _ = udp_peer.recvfrom(300)
     finally:
         conn.close()
     parser = mavlink2.MAVLink(None)
@@ -189,27 +179,27 @@ def _client_address(conn: Connection, vehicle: socket.socket) -> tuple[str, int]
     return vehicle.recvfrom(300)[1]  # type: ignore[no-any-return]
 
 
-def test_client_receives_requests_and_acks_meant_for_it(vehicle_socket: socket.socket) -> None:
-    conn = _connection(vehicle_socket.getsockname()[1])
+def test_client_receives_requests_and_acks_meant_for_it(udp_peer: socket.socket) -> None:
+    conn = _connection(udp_peer.getsockname()[1])
     try:
-        to = _client_address(conn, vehicle_socket)
-        vehicle_socket.sendto(pymavlink_pack(REQUEST_INT(245, 190, 5, 0), 0, 1, 1), to)
+        to = _client_address(conn, udp_peer)
+        udp_peer.sendto(pymavlink_pack(REQUEST_INT(245, 190, 5, 0), 0, 1, 1), to)
         assert conn.receive(5.0) == Request(5, 0)
-        vehicle_socket.sendto(pymavlink_pack(REQUEST(245, 190, 6, 2), 1, 1, 1), to)
+        udp_peer.sendto(pymavlink_pack(REQUEST(245, 190, 6, 2), 1, 1, 1), to)
         assert conn.receive(5.0) == Request(6, 2, legacy=True)
-        vehicle_socket.sendto(pymavlink_pack(ACK(245, 190, 4, 0), 2, 1, 1), to)
+        udp_peer.sendto(pymavlink_pack(ACK(245, 190, 4, 0), 2, 1, 1), to)
         assert conn.receive(5.0) == Ack(4, 0)
         # For another ground station, or from another vehicle: heard, not handed on.
-        vehicle_socket.sendto(pymavlink_pack(REQUEST_INT(9, 190, 5, 0), 3, 1, 1), to)
+        udp_peer.sendto(pymavlink_pack(REQUEST_INT(9, 190, 5, 0), 3, 1, 1), to)
         assert conn.receive(5.0) is None
-        vehicle_socket.sendto(pymavlink_pack(REQUEST_INT(245, 190, 5, 0), 4, 7, 1), to)
+        udp_peer.sendto(pymavlink_pack(REQUEST_INT(245, 190, 5, 0), 4, 7, 1), to)
         assert conn.receive(5.0) is None
         assert "2x MISSION_REQUEST_INT from system 1 component 1" in conn.heard()
         assert "1x MISSION_REQUEST_INT from system 7 component 1" in conn.heard()
         # A bad CRC goes to pymavlink, which drops and counts it.
         bad = bytearray(pymavlink_pack(REQUEST_INT(245, 190, 8, 0), 5, 1, 1))
         bad[-1] ^= 0xFF
-        vehicle_socket.sendto(bytes(bad), to)
+        udp_peer.sendto(bytes(bad), to)
         dropped = conn.dropped
         assert conn.receive(5.0) is None
         assert conn.dropped == dropped + 1
@@ -217,18 +207,18 @@ def test_client_receives_requests_and_acks_meant_for_it(vehicle_socket: socket.s
         two = pymavlink_pack(REQUEST_INT(245, 190, 9, 0), 6, 1, 1) + pymavlink_pack(
             ACK(245, 190, 0, 0), 7, 1, 1
         )
-        vehicle_socket.sendto(two, to)
+        udp_peer.sendto(two, to)
         assert conn.receive(5.0) == Request(9, 0)
         assert conn.receive(5.0) == Ack(0, 0)
     finally:
         conn.close()
 
 
-def test_signed_client_refuses_unsigned_requests(vehicle_socket: socket.socket) -> None:
-    conn = _connection(vehicle_socket.getsockname()[1], key=bytes(range(32)))
+def test_signed_client_refuses_unsigned_requests(udp_peer: socket.socket) -> None:
+    conn = _connection(udp_peer.getsockname()[1], key=bytes(range(32)))
     try:
-        to = _client_address(conn, vehicle_socket)
-        vehicle_socket.sendto(pymavlink_pack(REQUEST_INT(245, 190, 5, 0), 0, 1, 1), to)
+        to = _client_address(conn, udp_peer)
+        udp_peer.sendto(pymavlink_pack(REQUEST_INT(245, 190, 5, 0), 0, 1, 1), to)
         assert conn.receive(5.0) is None
         assert conn.rejected_unsigned == 1
     finally:
@@ -290,7 +280,7 @@ def test_an_early_reply_is_exactly_what_receive_answers(
 
 @pytest.mark.parametrize("heartbeat_between", [False, True])
 def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
-    vehicle_socket: socket.socket, heartbeat_between: bool
+    udp_peer: socket.socket, heartbeat_between: bool
 ) -> None:
     """A scripted vehicle drives a whole upload; every item frame must be exactly what
     pymavlink packs, with consecutive sequence numbers, also when a heartbeat slips in
@@ -301,7 +291,7 @@ def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
         MissionItem(seq=i, frame=6, command=16, param4=float(i), x=473977420 + i, z=30.0)
         for i in range(6)
     ]
-    conn = _connection(vehicle_socket.getsockname()[1])
+    conn = _connection(udp_peer.getsockname()[1])
     conn.heartbeat_interval_s = 0.002 if heartbeat_between else 1.0
     op = UploadOp(sent)
     errors: list[BaseException] = []
@@ -316,7 +306,7 @@ def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
     last_seq: list[int] = []
 
     def next_frame() -> tuple[bytes, Any, tuple[str, int]]:
-        data, addr = vehicle_socket.recvfrom(300)
+        data, addr = udp_peer.recvfrom(300)
         if last_seq:
             assert data[4] == (last_seq[-1] + 1) % 256  # no gap, no repeat
         last_seq.append(data[4])
@@ -337,7 +327,7 @@ def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
             if heartbeat_between:  # the item for i is prepared; let a heartbeat pass first
                 while next_frame()[1].get_type() != "HEARTBEAT":
                     pass
-            vehicle_socket.sendto(pymavlink_pack(REQUEST_INT(245, 190, i, 0), i, 1, 1), to)
+            udp_peer.sendto(pymavlink_pack(REQUEST_INT(245, 190, i, 0), i, 1, 1), to)
             data, _, _ = next_mission_frame()
             w = sent[i]
             expected = ITEM_INT(
@@ -345,7 +335,7 @@ def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
                 w.param1, w.param2, w.param3, w.param4, w.x, w.y, w.z, 0,
             )  # fmt: skip
             assert data == pymavlink_pack(expected, data[4], 245, 190)
-        vehicle_socket.sendto(pymavlink_pack(ACK(245, 190, 0, 0), 6, 1, 1), to)
+        udp_peer.sendto(pymavlink_pack(ACK(245, 190, 0, 0), 6, 1, 1), to)
         thread.join(5.0)
         assert not thread.is_alive() and not errors
         assert op.state.name == "DONE"

@@ -6,7 +6,6 @@ import hashlib
 import socket
 import sys
 import threading
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -80,16 +79,6 @@ def test_signing_key_missing_or_empty_is_input_error(tmp_path: Path) -> None:
     empty.write_text("  \n")
     with pytest.raises(InputError, match="empty"):
         load_signing_key(empty)
-
-
-@pytest.fixture
-def udp_peer() -> Iterator[socket.socket]:
-    """A bare UDP socket on loopback: a vehicle that is not there."""
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    s.settimeout(5)
-    yield s
-    s.close()
 
 
 def test_heartbeat_timeout_names_url_and_what_was_heard(udp_peer: socket.socket) -> None:
