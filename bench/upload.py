@@ -9,20 +9,18 @@ Usage::
 Every cell is a fresh vehicle process: our fake autopilot (``mavmission fake-autopilot``,
 its own seeded loss on both directions) or MAVSDK's ``mission_raw_server`` (in a helper
 process behind a seeded lossy UDP relay, same loss on both directions). Each try uses a
-different seed. A try counts as complete when the client reports success *and* the
-vehicle holds exactly the items sent. Times cover the upload call only (our client with
-``verify=False`` in the matrix, so both clients do the same work; the target rows use
-verification, as the CLI does). Items/s is the median over the completed tries.
-
-Our client is ``mavmission.link`` (branch ``link``), imported lazily: without it that
-column says ``n/a``.
+different seed; the two clients' tries alternate (same seed, fresh vehicle each), so that
+the machine's drift falls on both alike. A try counts as complete when the client reports
+success *and* the vehicle holds exactly the items sent. Times cover the upload call
+only (our client with ``verify=False`` in the matrix, so both clients do the same work;
+the target rows use verification, as the CLI does). Items/s is the median over the
+completed tries.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib
 import json
 import os
 import socket
@@ -230,9 +228,8 @@ def mavsdk_upload(url: str, items: list[MissionItem]) -> tuple[bool, float, str]
 def our_upload(url: str, items: list[MissionItem], *, verify: bool) -> tuple[bool, float, str]:
     from mavmission.errors import MavmissionError
     from mavmission.items import Mission
+    from mavmission.link import connect, upload_mission
 
-    link = importlib.import_module("mavmission.link")  # branch link; see module doc
-    connect, upload_mission = link.connect, link.upload_mission
     with connect(url, heartbeat_timeout_s=15.0) as conn:
         start = time.monotonic()
         try:
@@ -245,14 +242,6 @@ def our_upload(url: str, items: list[MissionItem], *, verify: bool) -> tuple[boo
         except MavmissionError as exc:
             return False, time.monotonic() - start, str(exc).splitlines()[0][:60]
         return True, time.monotonic() - start, ""
-
-
-def have_our_client() -> bool:
-    try:
-        importlib.import_module("mavmission.link")
-    except ImportError:
-        return False
-    return True
 
 
 # ---------------------------------------------------------------------- the runs
@@ -277,24 +266,36 @@ class Cell:
 def run_cell(
     client: str, vehicle: str, n: int, loss: float, tries: int, *, verify: bool = False
 ) -> Cell:
-    cell = Cell()
+    return run_cells([client], vehicle, n, loss, tries, verify=verify)[client]
+
+
+def run_cells(
+    clients: list[str], vehicle: str, n: int, loss: float, tries: int, *, verify: bool = False
+) -> dict[str, Cell]:
+    """Every client's tries, interleaved (and the order alternated per attempt), each on a
+    fresh vehicle with the same seed, so that drift in the machine's speed (this VM's
+    latency jumps between regimes) falls on all clients alike."""
+    cells = {client: Cell() for client in clients}
     items = make_items(n)
+    start_vehicle = our_fake if vehicle == "fake" else mavsdk_server
     for attempt in range(tries):
         seed = 7919 * attempt + n + int(loss * 1000)
-        start_vehicle = our_fake if vehicle == "fake" else mavsdk_server
-        with start_vehicle(loss, seed) as v:
-            if client == "mavsdk":
-                ok, seconds, why = mavsdk_upload(v.url, items)
+        order = clients if attempt % 2 == 0 else clients[::-1]
+        for client in order:
+            cell = cells[client]
+            with start_vehicle(loss, seed) as v:
+                if client == "mavsdk":
+                    ok, seconds, why = mavsdk_upload(v.url, items)
+                else:
+                    ok, seconds, why = our_upload(v.url, items, verify=verify)
+                held = v.held() if ok else None
+            cell.tries += 1
+            if ok and held is not None and same(held, items):
+                cell.done += 1
+                cell.times.append(seconds)
             else:
-                ok, seconds, why = our_upload(v.url, items, verify=verify)
-            held = v.held() if ok else None
-        cell.tries += 1
-        if ok and held is not None and same(held, items):
-            cell.done += 1
-            cell.times.append(seconds)
-        else:
-            cell.failures.append(why or "vehicle holds something else")
-    return cell
+                cell.failures.append(why or "vehicle holds something else")
+    return cells
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -317,10 +318,7 @@ def main(argv: list[str] | None = None) -> int:
     sizes = [10, 100] if args.quick else [10, 100, 1000]
     losses = [float(x) for x in args.losses.split(",") if x.strip()]
     tries = args.tries or (1 if args.quick else 3)
-    ours = have_our_client()
-    clients = ["ours", "mavsdk"] if ours else ["mavsdk"]
-    if not ours:
-        print("note: mavmission.link not importable (branch link not merged): 'ours' is n/a\n")
+    clients = ["ours", "mavsdk"]
 
     print(f"items/s (median of completed tries), completed/tries; {tries} tries per cell")
     header = f"{'vehicle':<14}{'items':>6}{'loss':>6}"
@@ -332,11 +330,9 @@ def main(argv: list[str] | None = None) -> int:
         for n in sizes:
             for loss in losses:
                 row = f"{vehicle:<14}{n:>6}{loss:>6.0%}"
-                for client in ("ours", "mavsdk"):
-                    if client not in clients:
-                        row += f"{'n/a':>16}{'n/a':>12}"
-                        continue
-                    cell = run_cell(client, vehicle, n, loss, tries)
+                cells = run_cells(clients, vehicle, n, loss, tries)
+                for client in clients:
+                    cell = cells[client]
                     row += f"{cell.rate(n):>16}{f'{cell.done}/{cell.tries}':>12}"
                 print(row, flush=True)
 
@@ -349,9 +345,6 @@ def main(argv: list[str] | None = None) -> int:
         ("1000 items, 30% loss, our fake", "fake", 1000, 0.3, target_tries[1], 60.0),
     ]
     for label, vehicle, n, loss, count, limit in rows:
-        if not ours:
-            print(f"  {label}: n/a (no mavmission.link)")
-            continue
         cell = run_cell("ours", vehicle, n, loss, count, verify=True)
         verdict = cell.done == cell.tries and (limit is None or max(cell.times) < limit)
         print(
