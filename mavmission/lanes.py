@@ -33,6 +33,8 @@ __all__ = ["LineSet", "fan_lines", "lane_search", "plan_lanes"]
 
 #: Lines are kept this far (metres) from the discs they are tangent to, on top of the margin.
 TANGENT_PAD = 1e-7
+#: A disc this close (metres) to a guide path is one of its contacts.
+CONTACT = 0.3
 
 
 class LineSet:
@@ -62,7 +64,13 @@ _FIELDS = ("p", "u", "kind", "lo", "hi")
 
 
 def disc_lines(
-    obs: Obstacles, ci: Vec, ri: float, kind: int, bins: int = 2048, skip: int = -1
+    obs: Obstacles,
+    ci: Vec,
+    ri: float,
+    kind: int,
+    bins: int = 2048,
+    skip: int = -1,
+    nearest: int | None = None,
 ) -> LineSet:
     """Every free tangent line from one disc (``ri = 0``: from a point) to the other discs.
 
@@ -72,6 +80,10 @@ def disc_lines(
     length, used to drop blocked chords early). Each surviving chord's free run is then
     computed exactly against the obstacles listed for its direction. O(N + bins) per disc.
     ``skip`` is the obstacle index of the disc itself.
+
+    ``nearest``: use only the ``nearest`` obstacles (by centre distance), for dense maps
+    where no free line reaches far: lines go to those discs only, and every run is cut
+    where an obstacle left out could first touch it, so runs stay exact.
     """
     n = obs.n
     step = 2 * math.pi / bins
@@ -83,6 +95,14 @@ def disc_lines(
     d = np.hypot(w[:, 0], w[:, 1])
     ok = d > 1e-12
     oj, w, d = oj[ok], w[ok], d[ok]
+    reach = math.inf  # runs are exact for |t| <= reach
+    if nearest is not None and len(d) > nearest:
+        cut = float(np.partition(d, nearest)[nearest])  # the closest centre left out
+        near = d < cut
+        # A left-out disc j touches the run only where |x - ci| >= cut - r_max, and
+        # |x - ci| <= ri + pad + |t| on the run.
+        reach = max(0.0, cut - float(obs.r.max()) - ri - 2 * TANGENT_PAD)
+        oj, w, d = oj[near], w[near], d[near]
     phi = np.arctan2(w[:, 1], w[:, 0])
     rj = obs.r[oj]
     theta_k = step * np.arange(bins)
@@ -164,9 +184,9 @@ def disc_lines(
     p, u, length, side, th, kf = p[keep], u[keep], length[keep], side[keep], th[keep], kf[keep]
     if not len(p):
         return LineSet.empty()
-    fwd = _run_limit(obs, p, u, side, kf, csr, ri > 0, forward=True)
+    fwd = np.minimum(_run_limit(obs, p, u, side, kf, csr, ri > 0, forward=True), reach)
     kb = np.mod(np.floor(np.mod(th + math.pi, 2 * math.pi) / step).astype(np.int64), bins)
-    back = _run_limit(obs, p, u, -side, kb, csr, ri > 0, forward=False)
+    back = np.minimum(_run_limit(obs, p, u, -side, kb, csr, ri > 0, forward=False), reach)
     good = (fwd >= length) & (back >= 0.0)
     lo = -back[good] + 1e-9
     hi = fwd[good] - 1e-9
@@ -232,11 +252,23 @@ def _run_limit(
     return np.asarray(out)
 
 
-def fan_lines(obs: Obstacles, ids: Vec, start: Vec, goal: Vec, bins: int = 2048) -> LineSet:
-    """Free tangent lines from the start, the goal and every disc in ``ids`` to any disc."""
+def fan_lines(
+    obs: Obstacles,
+    ids: Vec,
+    start: Vec,
+    goal: Vec,
+    bins: int = 2048,
+    extra: Vec | None = None,
+    nearest: int | None = None,
+) -> LineSet:
+    """Free tangent lines from the start, the goal and every disc in ``ids`` to any disc,
+    and from every disc in ``extra`` to its ``nearest`` neighbours (see :func:`disc_lines`)."""
     parts = [disc_lines(obs, start, 0.0, 0, bins), disc_lines(obs, goal, 0.0, 1, bins)]
     for i in ids:
         parts.append(disc_lines(obs, obs.c[i], float(obs.r[i]), 2, bins, skip=int(i)))
+    for i in extra if extra is not None else ():
+        c, r = obs.c[i], float(obs.r[i])
+        parts.append(disc_lines(obs, c, r, 2, bins, skip=int(i), nearest=nearest))
     lines = LineSet.concat(parts)
     if len(lines) > 1:
         # The same line found from both of its discs: keep one.
@@ -566,9 +598,23 @@ def plan_lanes(
     max_lines: int = 2500,
     bins: int = 2048,
     through: Callable[[Vec], Vec] | None = None,
+    band: tuple[float, int, int] | None = None,
 ) -> list[Vec] | None:
-    """Few-turn route over the tangent lines of the guides' contact discs, or None."""
-    ids = touched_discs(obs, guides, 0.3, max_discs)
-    lines = best_lines(fan_lines(obs, ids, start, goal, bins), max_lines)
+    """Few-turn route over the tangent lines of the guides' contact discs, or None.
+
+    ``band = (tol, count, nearest)`` adds up to ``count`` more discs within ``tol`` of a
+    guide (evenly thinned), with lines to their ``nearest`` neighbours only.
+    """
+    ids = touched_discs(obs, guides, CONTACT, max_discs)
+    extra, nearest = None, None
+    if band is not None:
+        tol, count, nearest = band
+        more = touched_discs(obs, guides, tol, count + len(ids))
+        more = more[~np.isin(more, ids)]
+        if len(more) > count:
+            more = more[np.linspace(0, len(more) - 1, count).round().astype(int)]
+        extra = more
+    lines = fan_lines(obs, ids, start, goal, bins, extra, nearest)
+    lines = best_lines(lines, max_lines)
     lines = prune_lines(lines, start, goal, ub, tc, through)
     return lane_search(lines, start, goal, tc, ub, through=through)

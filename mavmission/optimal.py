@@ -57,6 +57,15 @@ CHORD_FIRST_N = 30
 LANE_DISCS = 40
 LANE_LINES = 1200
 LANE_BINS = 1024
+#: Above LANE_BAND_N obstacles (dense maps, where the time budget allows more lines), the
+#: lane search also starts from up to LANE_BAND_DISCS more discs within LANE_BAND metres of
+#: a guide, each fan looking only at the LANE_NEAREST discs closest to its own (runs cut
+#: exactly where the rest could reach), and keeps LANE_BAND_LINES interior lines.
+LANE_BAND_N = 2000
+LANE_BAND = 1.5
+LANE_BAND_DISCS = 320
+LANE_BAND_LINES = 1500
+LANE_NEAREST = 800
 Done = Callable[..., PlanResult]
 Vec = np.ndarray[Any, Any]
 
@@ -181,7 +190,10 @@ def _default_params(n: int, dim: int) -> SearchParams:
         return SearchParams(rays=360, beam=200, levels=16)
     if n <= 1500:
         return SearchParams(rays=360, beam=100, levels=16)
-    return SearchParams(rays=360, beam=80, levels=18)
+    if n <= LANE_BAND_N:
+        return SearchParams(rays=360, beam=80, levels=18)
+    # The band lane search carries the quality here; its guide needs less beam.
+    return SearchParams(rays=360, beam=60, levels=18)
 
 
 # =============================================================================== 2D
@@ -315,9 +327,10 @@ def _lane_stage(
     from mavmission.lanes import plan_lanes
 
     through = _geodesic_lookup(obs, [start, goal])
-    path = plan_lanes(
-        obs, start, goal, tc, guides, ub, LANE_DISCS, LANE_LINES, LANE_BINS, through=through
-    )
+    band, lines = None, LANE_LINES
+    if obs.n > LANE_BAND_N:
+        band, lines = (LANE_BAND, LANE_BAND_DISCS, LANE_NEAREST), LANE_BAND_LINES
+    path = plan_lanes(obs, start, goal, tc, guides, ub, LANE_DISCS, lines, LANE_BINS, through, band)
     if path is None or not obs.path_free(path):
         return None
     ref = refine_path(path, obs, tc, None, deadline)

@@ -82,6 +82,26 @@ def test_every_line_run_is_free_and_tangent_to_its_disc(seed: int, n: int) -> No
         assert lo <= 0.0 <= hi
 
 
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1), st.integers(30, 120), st.integers(3, 25))
+def test_lines_to_the_nearest_discs_only_are_free_sub_runs_of_the_full_fan(
+    seed: int, n: int, nearest: int
+) -> None:
+    # Dense small discs, so that the left-out discs really could cut a long run.
+    prob = field(seed, n, 0.5, 2.0)
+    obs = Obstacles.from_problem(prob)
+    i = seed % n
+    full = disc_lines(obs, obs.c[i], float(obs.r[i]), 2, 1024, skip=i)
+    near = disc_lines(obs, obs.c[i], float(obs.r[i]), 2, 1024, skip=i, nearest=nearest)
+    for p, u, lo, hi in zip(near.p, near.u, near.lo, near.hi, strict=True):
+        a, b = p + lo * u, p + hi * u
+        assert check_path([tuple(a), tuple(b)], prob.centers, prob.radii, bounds=prob.bounds).ok
+        same = (np.hypot(*(full.p - p).T) < 1e-9) & (np.abs(full.u @ u - 1.0) < 1e-12)
+        assert same.sum() == 1, "a line the full fan does not have"
+        k = int(np.argmax(same))
+        assert full.lo[k] - 1e-9 <= lo <= hi <= full.hi[k] + 1e-9
+
+
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_no_clear_tangent_is_missed(seed: int) -> None:
     prob = field(seed, 25, 1.0, 3.0)
@@ -163,3 +183,28 @@ def test_large_random_maps_give_valid_deterministic_paths(seed: int, tc: float) 
     assert check_path(res.waypoints, prob.centers, prob.radii, bounds=prob.bounds).ok
     assert res.cost >= res.lower_bound - 1e-9
     assert plan_optimal(prob).waypoints == res.waypoints
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_band_lanes_on_dense_maps_give_valid_bounded_deterministic_paths(
+    monkeypatch: pytest.MonkeyPatch, seed: int
+) -> None:
+    # The band mode (extra discs near the guides, nearest-neighbour fans) runs only on big
+    # maps; lower its threshold so a small dense map exercises it.
+    rng = np.random.default_rng(seed)
+    n = 400
+    prob = Problem(
+        start=(2.0, 2.0),
+        goal=(98.0, 98.0),
+        centers=rng.uniform(5, 95, size=(n, 2)),
+        radii=rng.uniform(0.8, 2.0, size=n),
+        bounds=((0.0, 0.0), (100.0, 100.0)),
+        time_limit=60.0,
+    )
+    monkeypatch.setattr(optimal, "LANE_BAND_N", 100)
+    monkeypatch.setattr(optimal, "LANE_NEAREST", 60)
+    band = plan_optimal(prob)
+    assert band.found
+    assert check_path(band.waypoints, prob.centers, prob.radii, bounds=prob.bounds).ok
+    assert band.lower_bound - 1e-9 <= band.cost
+    assert plan_optimal(prob).waypoints == band.waypoints
