@@ -401,34 +401,49 @@ class Obstacles:
             return dirs, free
         dd = d[qi, di]
         gap = dd - self.r[di]
-        theta = np.arctan2(rel[qi, di, 1], rel[qi, di, 0])
-        rr_all = self.r[di]
-        alpha = np.arcsin(np.minimum(1.0, rr_all / dd))
-        i0 = np.ceil((theta - alpha - phase) / step).astype(np.int64)
-        i1 = np.floor((theta + alpha - phase) / step).astype(np.int64)
-        cnt = np.maximum(0, i1 - i0 + 1)
         flat = free.reshape(-1)
-        # Near discs first; a farther disc is then skipped when every ray of its shadow
-        # already stops before the disc's nearest point (exact: no ray can get shorter).
+        # Near discs first; a farther disc is then skipped when no ray of its anchor reaches
+        # it any more, or when every ray of its shadow already stops before the disc's
+        # nearest point (both exact: no ray can get shorter).
         reach = float(free.max()) if free.size else 0.0
         edges = [0.0, 0.08 * reach, 0.25 * reach, math.inf]
         for band in range(3):
-            sel = np.nonzero((gap >= edges[band]) & (gap < edges[band + 1]) & (cnt > 0))[0]
+            sel = np.nonzero((gap >= edges[band]) & (gap < edges[band + 1]))[0]
             if band and len(sel):
-                sel = sel[_may_cut(free, qi[sel], i0[sel], cnt[sel], gap[sel])]
+                sel = sel[gap[sel] < free.max(axis=1)[qi[sel]]]
             if not len(sel):
                 continue
-            c_ = cnt[sel]
-            total = int(c_.sum())
-            pair = np.repeat(sel, c_)
-            offs = np.arange(total) - np.repeat(np.cumsum(c_) - c_, c_)
+            q_, j_, dj_ = qi[sel], di[sel], dd[sel]
+            theta = np.arctan2(rel[q_, j_, 1], rel[q_, j_, 0])
+            rr_ = self.r[j_]
+            alpha = np.arcsin(np.minimum(1.0, rr_ / dj_))
+            i0 = np.ceil((theta - alpha - phase) / step).astype(np.int64)
+            i1 = np.floor((theta + alpha - phase) / step).astype(np.int64)
+            cnt = np.maximum(0, i1 - i0 + 1)
+            ok = cnt > 0
+            if band:
+                ok[ok] = _may_cut(free, q_[ok], i0[ok], cnt[ok], gap[sel][ok])
+            if not ok.all():
+                q_, dj_, rr_, theta, i0, cnt = (
+                    q_[ok],
+                    dj_[ok],
+                    rr_[ok],
+                    theta[ok],
+                    i0[ok],
+                    cnt[ok],
+                )
+            if not len(q_):
+                continue
+            total = int(cnt.sum())
+            pair = np.repeat(np.arange(len(q_)), cnt)
+            offs = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
             ray = i0[pair] + offs
             psi = phase + ray * step - theta[pair]
-            dj = dd[pair]
+            dj = dj_[pair]
             sn = dj * np.sin(psi)
-            rr = rr_all[pair]
+            rr = rr_[pair]
             hitd = dj * np.cos(psi) - np.sqrt(np.maximum(0.0, rr * rr - sn * sn))
-            np.minimum.at(flat, qi[pair] * k + np.mod(ray, k), np.maximum(hitd, 0.0))
+            np.minimum.at(flat, q_[pair] * k + np.mod(ray, k), np.maximum(hitd, 0.0))
         return dirs, flat.reshape(m, k)
 
 
