@@ -169,6 +169,12 @@ def _store_text(vehicle: Vehicle) -> str:
     return json.dumps(data, indent=1) + "\n"
 
 
+#: The store is written once no packet has come for this long after a change: a write
+#: (about 0.6 ms with its fsync) in the middle of an exchange would sit in the ground
+#: station's round trip when both share a CPU.
+SAVE_WHEN_QUIET_S = 0.005
+
+
 class _Peer:
     """A ground station we have heard: its own parser (per-stream buffer and signing)."""
 
@@ -411,7 +417,12 @@ class FakeAutopilot:
                 times += [t for t in (vehicle_due, self._inbound.next_due()) if t is not None]
                 times += [t for t in (self._outbound.next_due(),) if t is not None]
                 wait = max(0.0, min(times) - time.monotonic())
-                for key, _ in sel.select(min(wait, 3600.0)):
+                if self._save_pending():
+                    wait = min(wait, SAVE_WHEN_QUIET_S)
+                events = sel.select(min(wait, 3600.0))
+                if not events and self._save_pending():
+                    self._save()
+                for key, _ in events:
                     if key.data == "wake":
                         with contextlib.suppress(OSError):
                             self._wake_r.recv(64)
@@ -446,7 +457,6 @@ class FakeAutopilot:
         with self._cond:
             out = self._vehicle.tick(now)
         self._emit(out, now)
-        self._save()
         for data in self._outbound.due(now):
             self._send(data)
 
@@ -557,6 +567,12 @@ class FakeAutopilot:
                 continue
             self._inbound.submit(msg, now)
         self._pump(now)
+
+    def _save_pending(self) -> bool:
+        if self.store_path is None:
+            return False
+        with self._cond:
+            return self._vehicle.generation != self._saved_generation and not self._vehicle.busy
 
     def _save(self, *, force: bool = False) -> None:
         """Write the store when the lists changed; mid-upload only when ``force`` (at stop),

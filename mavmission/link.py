@@ -476,7 +476,11 @@ class Connection:
     def _decode_fast(self, data: bytes) -> Message | _Slow | None:
         """MISSION_REQUEST(_INT) and MISSION_ACK straight from the datagram (the upload's
         hot path, see :mod:`mavmission.frames`); ``_SLOW`` for anything else."""
-        parsed = self._fast_rx.parse(data) if self._fast_rx is not None else None
+        return self._decode_parsed(self._fast_rx.parse(data) if self._fast_rx else None)
+
+    def _decode_parsed(
+        self, parsed: tuple[int, int, int, tuple[Any, ...]] | None
+    ) -> Message | _Slow | None:
         if parsed is None:
             return _SLOW
         sysid, compid, msgid, f = parsed
@@ -514,12 +518,19 @@ class Connection:
             data = self._datagram(timeout_s)
             if data is None:
                 return None
-            fast = self._decode_fast(data)
-            if not isinstance(fast, _Slow):
-                return fast
-            raw = self._parse_datagram(data)
-        else:
-            raw = self._recv_raw(timeout_s)
+            return self._from_datagram(data, self._fast_rx.parse(data))
+        return self._from_raw(self._recv_raw(timeout_s))
+
+    def _from_datagram(
+        self, data: bytes, parsed: tuple[int, int, int, tuple[Any, ...]] | None
+    ) -> Message | None:
+        """One UDP datagram (``parsed`` by the fast parser, or None) as a protocol message."""
+        fast = self._decode_parsed(parsed)
+        if not isinstance(fast, _Slow):
+            return fast
+        return self._from_raw(self._parse_datagram(data))
+
+    def _from_raw(self, raw: Any) -> Message | None:
         if raw is None:
             return None
         kind = raw.get_type()
@@ -654,6 +665,17 @@ class Connection:
         first_text = len(self.statustext)
         for out in [] if started else op.start():
             self.send(out)
+        fast = self._udp and self._fast_item is not None and self._fast_rx is not None
+        if fast and isinstance(op, UploadOp):
+            self._drive_upload(op, phase, progress)
+        else:
+            self._drive(op, phase, progress)
+        if op.state is OpState.FAILED:
+            assert op.error is not None
+            raise self._with_hints(op.error, op, first_text)
+
+    def _drive(self, op: Operation, phase: str, progress: ProgressCallback | None) -> None:
+        """The generic loop: timers, then one message at a time through the state machine."""
         shown = (-1, -1)
         while not op.finished:
             now = time.monotonic()
@@ -685,9 +707,99 @@ class Connection:
             if progress is not None and op.progress != shown:
                 shown = op.progress
                 progress(phase, *shown)
-        if op.state is OpState.FAILED:
-            assert op.error is not None
-            raise self._with_hints(op.error, op, first_text)
+
+    def _drive_upload(self, op: UploadOp, phase: str, progress: ProgressCallback | None) -> None:
+        """:meth:`_drive` for an upload on an unsigned UDP link, with the common case inline.
+
+        On one host the vehicle usually runs on our CPU (UDP wake-ups are "sync": the kernel
+        puts the woken process where the sender runs), so every microsecond we spend per
+        item adds to the round trip, wherever in the loop it is spent. An in-order request
+        of our list is therefore answered from a frame built in advance, and accounted with
+        :meth:`UploadOp.answer`; everything else (ACKs, NACKs, other messages, garbage,
+        several frames in one datagram) goes through the state machine as in :meth:`_drive`.
+        """
+        assert self._fast_rx is not None and self._fast_item is not None
+        parse = self._fast_rx.parse
+        requests = {
+            i: name == "MISSION_REQUEST"
+            for i, name in self._fast_kind.items()
+            if name in ("MISSION_REQUEST", "MISSION_REQUEST_INT")
+        }
+        master, mav = self.master, self.master.mav
+        port, recv = master.port, master.recv
+        dest = master.destination_addr if self._udpout else None
+        ts, tc = self.target_system, self.target_component
+        ok_ts, ok_tc = (0, self.source_system), (0, self.source_component)
+        mission_type, count, heard = op.mission_type, op.count, self._heard
+        shown = (-1, -1)
+        deadline = op.deadline
+        while not op.finished:
+            if self._queue:  # the other frames of a datagram that held several
+                msg = self.receive(0.0)
+                if msg is not None:
+                    for out in op.receive(msg):
+                        self.send(out)
+                    deadline = op.deadline
+                continue
+            now = time.monotonic()
+            if now >= self._next_heartbeat:
+                self.heartbeat_if_due()
+            if now >= deadline:
+                for out in op.poll():
+                    self.send(out)
+                deadline = op.deadline
+                continue
+            if not select.select([port], [], [], min(deadline, self._next_heartbeat) - now)[0]:
+                continue
+            data = recv()
+            if not data:
+                continue
+            parsed = parse(data)
+            if parsed is not None and parsed[2] in requests:
+                sysid, compid, msgid, (seq, p_ts, p_tc, p_type) = parsed
+                if (
+                    sysid == ts
+                    and p_ts in ok_ts
+                    and p_tc in ok_tc
+                    and p_type == mission_type
+                    and 0 <= seq < count
+                ):
+                    item = op.items[seq]
+                    ready = self._next_frame
+                    if ready is not None and ready[0] is item and ready[1:4] == (ts, tc, mav.seq):
+                        frame = ready[4]
+                    else:
+                        frame = self._item_frame(item, ts, tc, mav.seq)
+                    try:
+                        if dest is not None:
+                            port.sendto(frame, dest)
+                        else:
+                            master.write(frame)  # udpin: pymavlink sends to its peers
+                    except OSError:
+                        pass  # a datagram that cannot leave is lost; timers recover
+                    if not select.select([port], [], [], 0)[0]:
+                        _hand_over()  # nothing for us yet: let the woken vehicle run first
+                    mav.seq = (mav.seq + 1) % 256
+                    mav.total_packets_sent += 1
+                    mav.total_bytes_sent += len(frame)
+                    key = (sysid, compid, self._fast_kind[msgid])
+                    heard[key] = heard.get(key, 0) + 1
+                    op.answer(seq, legacy=requests[msgid])
+                    deadline = op.deadline
+                    if seq + 1 < count:
+                        self._prepare_item(op.items[seq + 1])
+                    if progress is not None and op.progress != shown:
+                        shown = op.progress
+                        progress(phase, *shown)
+                    continue
+            msg = self._from_datagram(bytes(data), parsed)
+            if msg is not None:
+                for out in op.receive(msg):
+                    self.send(out)
+                deadline = op.deadline
+            if progress is not None and op.progress != shown:
+                shown = op.progress
+                progress(phase, *shown)
 
     def _with_hints(self, error: LinkError, op: Operation, first_text: int) -> LinkError:
         said = self.statustext[first_text:][-3:]
@@ -716,6 +828,23 @@ class Connection:
         while (now := time.monotonic()) < end:
             self.heartbeat_if_due()
             self.receive(min(end, self._next_heartbeat) - now)
+
+
+def _hand_over() -> None:
+    """Let a process our datagram just woke run before our bookkeeping.
+
+    On one host (SITL, the fake autopilot, a relay) the kernel often wakes the receiver on
+    the sender's CPU; it would then wait for our bookkeeping before it can answer. Called
+    only when no datagram waits for us (else the woken side has run already, and yielding
+    would put its own bookkeeping before our answer). Measured through a loopback relay:
+    144 -> 106 us for our side of each round trip. A no-op when nothing else is runnable
+    here (and on systems without sched_yield).
+    """
+    if _SCHED_YIELD is not None:
+        _SCHED_YIELD()
+
+
+_SCHED_YIELD: Callable[[], None] | None = getattr(os, "sched_yield", None)
 
 
 @contextmanager

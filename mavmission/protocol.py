@@ -570,30 +570,45 @@ class UploadOp(Operation):
             return []
         return super().poll()
 
-    def _on_request(self, msg: Request) -> list[Message]:
-        if not 0 <= msg.seq < self.count:
-            return []  # a request for an item we never announced: ignore it
-        if msg.legacy:
+    def answer(self, seq: int, *, legacy: bool = False) -> MissionItem | None:
+        """Account for a request for ``seq`` of our list and return the item that answers
+        it (None: ignore the request), as :meth:`receive` does for a :class:`Request`.
+
+        For transports that frame the item themselves (no message objects on the hot
+        path); such a transport may send the item before calling this, since the item is
+        always ``items[seq]`` (see :meth:`reply_to`).
+        """
+        if self.finished or not 0 <= seq < self.count:
+            return None  # a request for an item we never announced: ignore it
+        if legacy:
             self.legacy_requests += 1
-        if msg.seq > self.highest_requested:
-            self.highest_requested = msg.seq
+        if seq > self.highest_requested:
+            self.highest_requested = seq
             self._unanswered = 0
             self._progressed()
             first = True
         else:
             first = False  # duplicate or reordered request: answer it, learn no RTT
-        if msg.seq >= self.highest_requested:
-            self._awaited = msg.seq
+        if seq >= self.highest_requested:
+            self._awaited = seq
         self._sent(first=first)
-        return self._send_item(msg.seq, restart_final=True)
+        self._mark_sent(seq, restart_final=True)
+        return self.items[seq]
 
-    def _send_item(self, seq: int, *, restart_final: bool) -> list[Message]:
+    def _on_request(self, msg: Request) -> list[Message]:
+        item = self.answer(msg.seq, legacy=msg.legacy)
+        return [] if item is None else [Item(item)]
+
+    def _mark_sent(self, seq: int, *, restart_final: bool) -> None:
         self._last_item_sent = seq
         if seq == self.count - 1:
             self._sent_last = True
             if restart_final:
                 # Restarted on every request for the last item: the vehicle lacks it yet.
                 self._all_sent_at = self.clock()
+
+    def _send_item(self, seq: int, *, restart_final: bool) -> list[Message]:
+        self._mark_sent(seq, restart_final=restart_final)
         return [Item(self.items[seq])]
 
     def resume(self) -> None:

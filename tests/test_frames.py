@@ -342,3 +342,62 @@ def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
     finally:
         conn.close()
         thread.join(5.0)
+
+
+def test_upload_survives_what_the_fast_path_hands_to_the_state_machine(
+    udp_peer: socket.socket,
+) -> None:
+    """Mid-upload, a scripted vehicle packs two messages into one datagram (PX4 batches its
+    UDP output), asks for another list's item, for an item we never announced, and sends as
+    another system: every real request is still answered with its item, the rest is
+    ignored, the STATUSTEXT is kept, and the upload ends on the ACK."""
+    import threading
+
+    statustext = mavlink2.MAVLink_statustext_message
+    sent = [MissionItem(seq=i, frame=6, command=16, x=473977420 + i, z=30.0) for i in range(5)]
+    conn = _connection(udp_peer.getsockname()[1])
+    op = UploadOp(sent)
+    errors: list[BaseException] = []
+
+    def drive() -> None:
+        try:
+            conn.run(op)
+        except BaseException as exc:  # surfaced below
+            errors.append(exc)
+
+    parser = mavlink2.MAVLink(None)
+
+    def next_mission_frame() -> tuple[Any, tuple[str, int]]:
+        while True:
+            data, addr = udp_peer.recvfrom(300)
+            msg = parser.decode(bytearray(data))
+            if msg.get_type() != "HEARTBEAT":
+                return msg, addr
+
+    thread = threading.Thread(target=drive, daemon=True)
+    thread.start()
+    try:
+        count, to = next_mission_frame()
+        assert count.get_type() == "MISSION_COUNT"
+        for i in range(5):
+            req = pymavlink_pack(REQUEST_INT(245, 190, i, 0), i, 1, 1)
+            if i == 2:
+                text = statustext(6, b"batched with a request".ljust(50, b"\0"))
+                req += pymavlink_pack(text, 50, 1, 1)  # two frames in one datagram
+            if i == 3:
+                for noise in (
+                    pymavlink_pack(REQUEST_INT(245, 190, 0, 1), 60, 1, 1),  # the fence list
+                    pymavlink_pack(REQUEST_INT(245, 190, 99, 0), 61, 1, 1),  # never announced
+                    pymavlink_pack(REQUEST_INT(245, 190, 1, 0), 62, 7, 1),  # another system
+                ):
+                    udp_peer.sendto(noise, to)
+            udp_peer.sendto(req, to)
+            item, _ = next_mission_frame()
+            assert item.get_type() == "MISSION_ITEM_INT" and item.seq == i and item.x == sent[i].x
+        udp_peer.sendto(pymavlink_pack(ACK(245, 190, 0, 0), 6, 1, 1), to)
+        thread.join(5.0)
+        assert not thread.is_alive() and not errors
+        assert op.state.name == "DONE" and op.highest_requested == 4
+        assert "batched with a request" in conn.statustext
+    finally:
+        conn.close()
