@@ -29,7 +29,13 @@ from mavmission.errors import (
     TransferTimeout,
     VerificationError,
 )
-from mavmission.frames import SingleFrameParser, encode_prepared, item_int_payload, prepare
+from mavmission.frames import (
+    SingleFrameParser,
+    encode,
+    encode_prepared,
+    item_int_payload,
+    prepare,
+)
 from mavmission.items import Mission, MissionItem, MissionType
 from mavmission.protocol import (
     ALL_TYPES,
@@ -105,7 +111,10 @@ _FAST_LAYOUT = {
         "param1", "param2", "param3", "param4", "x", "y", "z", "seq", "command",
         "target_system", "target_component", "frame", "current", "autocontinue", "mission_type",
     ],
+    "MISSION_COUNT": ["count", "target_system", "target_component", "mission_type"],
 }  # fmt: skip
+#: Of those, the ones we only send (the rest is what the fast parser decodes).
+_FAST_OUT = ("MISSION_ITEM_INT", "MISSION_COUNT")
 
 
 class _Slow:
@@ -322,10 +331,11 @@ class Connection:
         hooked = self.master.mav.send_callback is not None  # someone watches pymavlink's send
         fast = {} if signing_key is not None or hooked else _fast_classes(self.master.mav)
         self._fast_item: Any = fast.get("MISSION_ITEM_INT")
-        hot_in = [cls for name, cls in fast.items() if name != "MISSION_ITEM_INT"]
+        self._fast_count: Any = fast.get("MISSION_COUNT")
+        hot_in = [cls for name, cls in fast.items() if name not in _FAST_OUT]
         self._fast_rx = SingleFrameParser(hot_in) if hot_in else None
         self._fast_kind: dict[int, str] = {
-            cls.id: name for name, cls in fast.items() if name != "MISSION_ITEM_INT"
+            cls.id: name for name, cls in fast.items() if name not in _FAST_OUT
         }
 
     def _reject_unsigned(self, _mav: Any, _msg_id: int) -> bool:
@@ -370,6 +380,11 @@ class Connection:
                     i.param1, i.param2, i.param3, i.param4, i.x, i.y, i.z, i.mission_type,
                 )
             )  # fmt: skip
+        elif isinstance(msg, Count) and self._fast_count is not None:
+            # The first packet of every upload: pymavlink's pack would add ~40 us to it.
+            cls, mav = self._fast_count, self.master.mav
+            payload = cls.unpacker.pack(msg.count, ts, tc, msg.mission_type)
+            self._send_frame(encode(cls.id, cls.crc_extra, payload, mav.seq, *self._source))
         elif isinstance(msg, Count):
             self._send_raw(lambda mav: mav.mission_count_send(ts, tc, msg.count, msg.mission_type))
         elif isinstance(msg, Request):
@@ -408,13 +423,19 @@ class Connection:
     def _send_item_fast(self, item: MissionItem, ts: int, tc: int) -> None:
         """MISSION_ITEM_INT byte-identical to pymavlink's frame; pymavlink's sequence number
         and counters are kept."""
-        mav, master = self.master.mav, self.master
+        mav = self.master.mav
         ready = self._next_frame
         if ready is not None and ready[0] is item and ready[1:4] == (ts, tc, mav.seq):
             frame = ready[4]
         else:
             frame = self._item_frame(item, ts, tc, mav.seq)
         self._next_frame = None
+        self._send_frame(frame)
+
+    def _send_frame(self, frame: bytes) -> None:
+        """Send one frame we framed ourselves; pymavlink's sequence number and counters
+        are kept."""
+        mav, master = self.master.mav, self.master
         try:
             if self._udpout:  # what pymavlink's write() does for udpout, less its checks
                 master.port.sendto(frame, master.destination_addr)
@@ -425,6 +446,11 @@ class Connection:
         mav.seq = (mav.seq + 1) % 256
         mav.total_packets_sent += 1
         mav.total_bytes_sent += len(frame)
+
+    @property
+    def _source(self) -> tuple[int, int]:
+        mav = self.master.mav
+        return int(mav.srcSystem), int(mav.srcComponent)
 
     def _recv_raw(self, timeout_s: float) -> Any:
         if self._udp:
@@ -727,7 +753,6 @@ class Connection:
         }
         master, mav = self.master, self.master.mav
         port, recv = master.port, master.recv
-        dest = master.destination_addr if self._udpout else None
         ts, tc = self.target_system, self.target_component
         ok_ts, ok_tc = (0, self.source_system), (0, self.source_component)
         mission_type, count, heard = op.mission_type, op.count, self._heard
@@ -770,18 +795,9 @@ class Connection:
                         frame = ready[4]
                     else:
                         frame = self._item_frame(item, ts, tc, mav.seq)
-                    try:
-                        if dest is not None:
-                            port.sendto(frame, dest)
-                        else:
-                            master.write(frame)  # udpin: pymavlink sends to its peers
-                    except OSError:
-                        pass  # a datagram that cannot leave is lost; timers recover
+                    self._send_frame(frame)
                     if not select.select([port], [], [], 0)[0]:
                         _hand_over()  # nothing for us yet: let the woken vehicle run first
-                    mav.seq = (mav.seq + 1) % 256
-                    mav.total_packets_sent += 1
-                    mav.total_bytes_sent += len(frame)
                     key = (sysid, compid, self._fast_kind[msgid])
                     heard[key] = heard.get(key, 0) + 1
                     op.answer(seq, legacy=requests[msgid])

@@ -401,3 +401,23 @@ def test_upload_survives_what_the_fast_path_hands_to_the_state_machine(
         assert "batched with a request" in conn.statustext
     finally:
         conn.close()
+
+
+@given(count=st.integers(0, 65535), mission_type=st.sampled_from([0, 1, 2]), seq=u8)
+def test_count_frame_is_byte_identical_to_pymavlink(count: int, mission_type: int, seq: int) -> None:
+    from mavmission.protocol import Count
+
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.bind(("127.0.0.1", 0))
+    peer.settimeout(5.0)
+    conn = _connection(peer.getsockname()[1])
+    try:
+        conn.master.mav.seq = seq
+        conn.send(Count(count, mission_type))
+        data, _ = peer.recvfrom(300)
+        msg = mavlink2.MAVLink_mission_count_message(1, 1, count, mission_type)
+        assert data == pymavlink_pack(msg, seq, 245, 190)
+        assert conn.master.mav.seq == (seq + 1) % 256
+    finally:
+        conn.close()
+        peer.close()
