@@ -584,11 +584,12 @@ class _Tree:
         mj = np.maximum(1, 2 ** np.floor(np.log2(np.maximum(1.0, cs / (2 * tj * self.dtheta)))))
         mj = mj.astype(np.int64)
         coarse = (k_off < 24) | ((k_off % 2 == 0) & (k_off < 48)) | (k_off % 4 == 0)
-        keep_s = last | ((np.mod(flat % params.rays, mj[offs]) == 0) & coarse[offs])
-        flat, offs, last = flat[keep_s], offs[keep_s], last[keep_s]
+        ray = flat % params.rays
+        keep_s = last | (((ray & (mj - 1)[offs]) == 0) & coarse[offs])  # mj: powers of 2
+        flat, offs, last, ri = flat[keep_s], offs[keep_s], last[keep_s], ray[keep_s]
         uflat = usable.reshape(-1)[flat]
         t = np.minimum(np.where(last, uflat, (offs + 1) * cs), uflat)
-        ai, ri = np.divmod(flat, params.rays)
+        ai = flat // params.rays
         P = apts[ai] + t[:, None] * dirs[ri]
         turn = np.where(anchors == 0, 0.0, tc)
         G = ag[ai] + turn[ai] + t
