@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import socket
+import threading
 from typing import Any
 
 import pytest
@@ -17,7 +18,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from mavmission.frames import SingleFrameParser, encode, item_int_payload
 from mavmission.items import MissionItem
 from mavmission.link import Connection
-from mavmission.protocol import Ack, Item, Request, UploadOp
+from mavmission.protocol import Ack, Count, Item, Request, UploadOp
 
 REQUEST_INT = mavlink2.MAVLink_mission_request_int_message
 REQUEST = mavlink2.MAVLink_mission_request_message
@@ -244,6 +245,21 @@ class Clock:
         return self.now
 
 
+def _start_upload(conn: Connection, op: UploadOp) -> tuple[threading.Thread, list[BaseException]]:
+    """Run the upload in a thread while the test plays the vehicle; its errors are kept."""
+    errors: list[BaseException] = []
+
+    def drive() -> None:
+        try:
+            conn.run(op)
+        except BaseException as exc:  # surfaced by the test
+            errors.append(exc)
+
+    thread = threading.Thread(target=drive, daemon=True)
+    thread.start()
+    return thread, errors
+
+
 def _state(op: UploadOp) -> dict[str, object]:
     return {**vars(op), "_rto": dict(vars(op._rto))}
 
@@ -285,8 +301,6 @@ def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
     """A scripted vehicle drives a whole upload; every item frame must be exactly what
     pymavlink packs, with consecutive sequence numbers, also when a heartbeat slips in
     between an item prepared in advance and the request for it."""
-    import threading
-
     sent = [
         MissionItem(seq=i, frame=6, command=16, param4=float(i), x=473977420 + i, z=30.0)
         for i in range(6)
@@ -294,13 +308,6 @@ def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
     conn = _connection(udp_peer.getsockname()[1])
     conn.heartbeat_interval_s = 0.002 if heartbeat_between else 1.0
     op = UploadOp(sent)
-    errors: list[BaseException] = []
-
-    def drive() -> None:
-        try:
-            conn.run(op)
-        except BaseException as exc:  # surfaced below
-            errors.append(exc)
 
     parser = mavlink2.MAVLink(None)
     last_seq: list[int] = []
@@ -318,8 +325,7 @@ def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
             if msg.get_type() != "HEARTBEAT":
                 return data, msg, addr
 
-    thread = threading.Thread(target=drive, daemon=True)
-    thread.start()
+    thread, errors = _start_upload(conn, op)
     try:
         _, count, to = next_mission_frame()
         assert count.get_type() == "MISSION_COUNT" and count.count == 6
@@ -351,19 +357,10 @@ def test_upload_survives_what_the_fast_path_hands_to_the_state_machine(
     UDP output), asks for another list's item, for an item we never announced, and sends as
     another system: every real request is still answered with its item, the rest is
     ignored, the STATUSTEXT is kept, and the upload ends on the ACK."""
-    import threading
-
     statustext = mavlink2.MAVLink_statustext_message
     sent = [MissionItem(seq=i, frame=6, command=16, x=473977420 + i, z=30.0) for i in range(5)]
     conn = _connection(udp_peer.getsockname()[1])
     op = UploadOp(sent)
-    errors: list[BaseException] = []
-
-    def drive() -> None:
-        try:
-            conn.run(op)
-        except BaseException as exc:  # surfaced below
-            errors.append(exc)
 
     parser = mavlink2.MAVLink(None)
 
@@ -374,8 +371,7 @@ def test_upload_survives_what_the_fast_path_hands_to_the_state_machine(
             if msg.get_type() != "HEARTBEAT":
                 return msg, addr
 
-    thread = threading.Thread(target=drive, daemon=True)
-    thread.start()
+    thread, errors = _start_upload(conn, op)
     try:
         count, to = next_mission_frame()
         assert count.get_type() == "MISSION_COUNT"
@@ -404,9 +400,9 @@ def test_upload_survives_what_the_fast_path_hands_to_the_state_machine(
 
 
 @given(count=st.integers(0, 65535), mission_type=st.sampled_from([0, 1, 2]), seq=u8)
-def test_count_frame_is_byte_identical_to_pymavlink(count: int, mission_type: int, seq: int) -> None:
-    from mavmission.protocol import Count
-
+def test_count_frame_is_byte_identical_to_pymavlink(
+    count: int, mission_type: int, seq: int
+) -> None:
     peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     peer.bind(("127.0.0.1", 0))
     peer.settimeout(5.0)
