@@ -740,7 +740,7 @@ class Connection:
         On one host the vehicle usually runs on our CPU (UDP wake-ups are "sync": the kernel
         puts the woken process where the sender runs), so every microsecond we spend per
         item adds to the round trip, wherever in the loop it is spent. An in-order request
-        of our list is therefore answered from its payload packed in advance, and accounted with
+        of our list is therefore answered from a frame built in advance, and accounted with
         :meth:`UploadOp.answer`; everything else (ACKs, NACKs, other messages, garbage,
         several frames in one datagram) goes through the state machine as in :meth:`_drive`.
         """
@@ -756,11 +756,6 @@ class Connection:
         ts, tc = self.target_system, self.target_component
         ok_ts, ok_tc = (0, self.source_system), (0, self.source_component)
         mission_type, count, heard = op.mission_type, op.count, self._heard
-        # Every item's payload, packed once (about 1.5 us each): at send time only the
-        # header and the CRC are added.
-        item_id, extra = self._fast_item.id, self._fast_item.crc_extra
-        bodies = [prepare(extra, item_int_payload(item, ts, tc)) for item in op.items]
-        source = self._source
         shown = (-1, -1)
         deadline = op.deadline
         while not op.finished:
@@ -794,14 +789,21 @@ class Connection:
                     and p_type == mission_type
                     and 0 <= seq < count
                 ):
-                    body, tail = bodies[seq]
-                    self._send_frame(encode_prepared(item_id, body, tail, mav.seq, *source))
+                    item = op.items[seq]
+                    ready = self._next_frame
+                    if ready is not None and ready[0] is item and ready[1:4] == (ts, tc, mav.seq):
+                        frame = ready[4]
+                    else:
+                        frame = self._item_frame(item, ts, tc, mav.seq)
+                    self._send_frame(frame)
                     if not select.select([port], [], [], 0)[0]:
                         _hand_over()  # nothing for us yet: let the woken vehicle run first
                     key = (sysid, compid, self._fast_kind[msgid])
                     heard[key] = heard.get(key, 0) + 1
                     op.answer(seq, legacy=requests[msgid])
                     deadline = op.deadline
+                    if seq + 1 < count:
+                        self._prepare_item(op.items[seq + 1])
                     if progress is not None and op.progress != shown:
                         shown = op.progress
                         progress(phase, *shown)
