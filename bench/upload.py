@@ -6,15 +6,15 @@ Usage::
     python bench/upload.py --quick    # 10 and 100 items, one try per cell, short targets
     python bench/upload.py --losses 0 --tries 5 --no-targets   # clean-link rows only
 
-Every cell is a fresh vehicle process: our fake autopilot (``mavmission fake-autopilot``,
-its own seeded loss on both directions) or MAVSDK's ``mission_raw_server`` (in a helper
-process behind a seeded lossy UDP relay, same loss on both directions). Each try uses a
-different seed; the two clients' tries alternate (same seed, fresh vehicle each), so that
-the machine's drift falls on both alike. A try counts as complete when the client reports
-success *and* the vehicle holds exactly the items sent. Times cover the upload call
-only (our client with ``verify=False`` in the matrix, so both clients do the same work;
-the target rows use verification, as the CLI does). Items/s is the median over the
-completed tries.
+Every try runs the client in a fresh process and the vehicle in another: our fake
+autopilot (``mavmission fake-autopilot``, its own seeded loss on both directions) or
+MAVSDK's ``mission_raw_server`` (in a helper process behind a seeded lossy UDP relay, same
+loss on both directions). Each try uses a different seed; the two clients' tries alternate
+(same seed, fresh vehicle each), so that the machine's drift falls on both alike. A try
+counts as complete when the client reports success *and* the vehicle holds exactly the
+items sent. Times cover the upload call only (our client with ``verify=False`` in the
+matrix, so both clients do the same work; the target rows use verification, as the CLI
+does). Items/s is the median over the completed tries.
 """
 
 from __future__ import annotations
@@ -269,6 +269,27 @@ def run_cell(
     return run_cells([client], vehicle, n, loss, tries, verify=verify)[client]
 
 
+def client_try(client: str, url: str, n: int, *, verify: bool) -> tuple[bool, float, str]:
+    """One upload by ``client`` in a fresh process of its own, as users run either: in one
+    process, MAVSDK's runtime threads (alive after ``destroy()``) would slow whichever
+    client came next, by up to a third in measurements."""
+    cmd = [sys.executable, __file__, "--client", client, "--url", url, "--items", str(n)]
+    try:
+        run = subprocess.run(
+            [*cmd, *(["--verify"] if verify else [])],
+            capture_output=True,
+            text=True,
+            timeout=TRY_TIMEOUT_S + 60,
+        )
+    except subprocess.TimeoutExpired:
+        return False, TRY_TIMEOUT_S, "client process did not end"
+    lines = [x for x in run.stdout.splitlines() if x.startswith("result ")]
+    if not lines:
+        return False, 0.0, f"client process failed: {run.stderr.strip()[-80:]}"
+    got = json.loads(lines[-1].removeprefix("result "))
+    return bool(got["ok"]), float(got["seconds"]), str(got["why"])
+
+
 def run_cells(
     clients: list[str], vehicle: str, n: int, loss: float, tries: int, *, verify: bool = False
 ) -> dict[str, Cell]:
@@ -284,10 +305,7 @@ def run_cells(
         for client in order:
             cell = cells[client]
             with start_vehicle(loss, seed) as v:
-                if client == "mavsdk":
-                    ok, seconds, why = mavsdk_upload(v.url, items)
-                else:
-                    ok, seconds, why = our_upload(v.url, items, verify=verify)
+                ok, seconds, why = client_try(client, v.url, n, verify=verify)
                 held = v.held() if ok else None
             cell.tries += 1
             if ok and held is not None and same(held, items):
@@ -311,9 +329,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--serve-mavsdk", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--loss", type=float, default=0.0, help=argparse.SUPPRESS)
     parser.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument("--client", choices=("ours", "mavsdk"), help=argparse.SUPPRESS)
+    parser.add_argument("--url", help=argparse.SUPPRESS)
+    parser.add_argument("--items", type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument("--verify", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.serve_mavsdk:
         return serve_mavsdk(args.loss, args.seed)
+    if args.client:  # helper process: one try, result as one JSON line
+        items = make_items(args.items)
+        if args.client == "mavsdk":
+            ok, seconds, why = mavsdk_upload(args.url, items)
+        else:
+            ok, seconds, why = our_upload(args.url, items, verify=args.verify)
+        print("result " + json.dumps({"ok": ok, "seconds": seconds, "why": why}), flush=True)
+        return 0
 
     sizes = [10, 100] if args.quick else [10, 100, 1000]
     losses = [float(x) for x in args.losses.split(",") if x.strip()]
