@@ -270,9 +270,9 @@ def run_cell(
 
 
 def client_try(client: str, url: str, n: int, *, verify: bool) -> tuple[bool, float, str]:
-    """One upload by ``client`` in a fresh process of its own, as users run either: in one
-    process, MAVSDK's runtime threads (alive after ``destroy()``) would slow whichever
-    client came next, by up to a third in measurements."""
+    """One upload by ``client`` in a fresh process of its own, as users run either. In the
+    benchmark's own process, after MAVSDK's tries, our client measured up to a third slower
+    (cause not pinned down: MAVSDK's threads do end with ``destroy()``)."""
     cmd = [sys.executable, __file__, "--client", client, "--url", url, "--items", str(n)]
     try:
         run = subprocess.run(
