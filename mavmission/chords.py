@@ -259,7 +259,7 @@ def chord_search(
         pj, uj = p[j], u[j]
         cr = uj[0] * u[:, 1] - uj[1] * u[:, 0]
         dp = p - pj
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             a = (dp[:, 0] * u[:, 1] - dp[:, 1] * u[:, 0]) / cr
             b = (dp[:, 0] * uj[1] - dp[:, 1] * uj[0]) / cr
         ahead = (np.abs(cr) > 1e-9) & (sgn * (a - t) > 1e-9) & (sgn * (end - a) >= 0)

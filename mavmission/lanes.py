@@ -198,14 +198,14 @@ def _workspace_exit(obs: Obstacles, o: Vec, dirs: Vec) -> Vec:
     out = np.full(len(o), np.inf)
     for ax in range(2):
         d = dirs[:, ax]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             ta = np.where(d > 0, (obs.search_hi[ax] - o[:, ax]) / d, np.inf)
             tb = np.where(d < 0, (obs.search_lo[ax] - o[:, ax]) / d, np.inf)
         out = np.minimum(out, np.minimum(ta, tb))
     if obs.A is not None and obs.b is not None:
         sp = dirs @ obs.A.T
         sl = obs.b[None, :] - o @ obs.A.T
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             tt = np.where(sp > 1e-15, sl / sp, np.inf)
         out = np.minimum(out, tt.min(axis=1))
     return np.asarray(np.maximum(out, 0.0))
@@ -304,7 +304,7 @@ def _crossings(
         ia = np.arange(s0, min(m, s0 + step))
         cols = slice(s0, m)
         cr = np.outer(ux[ia], uy[cols]) - np.outer(uy[ia], ux[cols])
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             ta = (q[None, cols] - (np.outer(px[ia], uy[cols]) - np.outer(py[ia], ux[cols]))) / cr
             tb = ((np.outer(uy[ia], px[cols]) - np.outer(ux[ia], py[cols])) - q[ia, None]) / cr
         good = (np.abs(cr) > 1e-9) & (ia[:, None] < np.arange(s0, m)[None, :])

@@ -480,7 +480,7 @@ def walk_rays(
     out as soon as their stop lies before the next chunk's nearest surface, so a dense field
     costs about (rays x nearby obstacles), not (rays x N).
     """
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t_hi = np.where(dirs > 0, (hi - origin) / dirs, np.inf)
         t_lo = np.where(dirs < 0, (lo - origin) / dirs, np.inf)
     t: np.ndarray = np.maximum(0.0, np.minimum(t_hi, t_lo).min(axis=1))

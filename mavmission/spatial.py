@@ -381,7 +381,7 @@ class Obstacles:
         if self.A is not None and self.b is not None:
             speed = dirs @ self.A.T  # (k, h)
             slack = self.b[None, :] - qs @ self.A.T  # (m, h)
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 tt = np.where(speed[None, :, :] > 0, slack[:, None, :] / speed[None, :, :], np.inf)
             free = np.maximum(0.0, tt.min(axis=2))
             free = np.minimum(free, 4.0 * float(np.max(self.search_hi - self.search_lo)))
@@ -476,7 +476,7 @@ def box_exit_distance(
     q: np.ndarray, dirs: np.ndarray, lo: np.ndarray, hi: np.ndarray
 ) -> np.ndarray:
     """Distance from ``q`` along each unit direction to the boundary of the box."""
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         tpos = np.where(dirs > 0, (hi - q) / dirs, np.inf)
         tneg = np.where(dirs < 0, (lo - q) / dirs, np.inf)
     return np.asarray(np.maximum(0.0, np.minimum(tpos, tneg).min(axis=1)))
@@ -488,7 +488,7 @@ def halfplane_exit_distance(
     """Distance from ``q`` along each direction until it leaves {x: A x <= b}."""
     speed = dirs @ a_mat.T  # (k, m)
     slack = b - a_mat @ q  # (m,)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = np.where(speed > 0, slack[None, :] / speed, np.inf)
     return np.asarray(np.maximum(0.0, t.min(axis=1)))
 
