@@ -417,11 +417,12 @@ class FakeAutopilot:
                 times += [t for t in (vehicle_due, self._inbound.next_due()) if t is not None]
                 times += [t for t in (self._outbound.next_due(),) if t is not None]
                 wait = max(0.0, min(times) - time.monotonic())
-                if self._save_pending():
+                save = self._save_pending()
+                if save:
                     wait = min(wait, SAVE_WHEN_QUIET_S)
                 events = sel.select(min(wait, 3600.0))
-                if not events and self._save_pending():
-                    self._save()
+                if save and not events:
+                    self._save()  # re-checks under the lock
                 for key, _ in events:
                     if key.data == "wake":
                         with contextlib.suppress(OSError):

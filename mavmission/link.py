@@ -751,7 +751,7 @@ class Connection:
             for i, name in self._fast_kind.items()
             if name in ("MISSION_REQUEST", "MISSION_REQUEST_INT")
         }
-        master, mav = self.master, self.master.mav
+        master = self.master
         port, recv = master.port, master.recv
         ts, tc = self.target_system, self.target_component
         ok_ts, ok_tc = (0, self.source_system), (0, self.source_component)
@@ -759,60 +759,51 @@ class Connection:
         shown = (-1, -1)
         deadline = op.deadline
         while not op.finished:
+            msg: Message | None = None
             if self._queue:  # the other frames of a datagram that held several
                 msg = self.receive(0.0)
-                if msg is not None:
-                    for out in op.receive(msg):
+            else:
+                now = time.monotonic()
+                if now >= self._next_heartbeat:
+                    self.heartbeat_if_due()
+                if now >= deadline:
+                    for out in op.poll():
                         self.send(out)
                     deadline = op.deadline
-                continue
-            now = time.monotonic()
-            if now >= self._next_heartbeat:
-                self.heartbeat_if_due()
-            if now >= deadline:
-                for out in op.poll():
-                    self.send(out)
-                deadline = op.deadline
-                continue
-            if not select.select([port], [], [], min(deadline, self._next_heartbeat) - now)[0]:
-                continue
-            data = recv()
-            if not data:
-                continue
-            parsed = parse(data)
-            if parsed is not None and parsed[2] in requests:
-                sysid, compid, msgid, (seq, p_ts, p_tc, p_type) = parsed
-                if (
-                    sysid == ts
-                    and p_ts in ok_ts
-                    and p_tc in ok_tc
-                    and p_type == mission_type
-                    and 0 <= seq < count
-                ):
-                    item = op.items[seq]
-                    ready = self._next_frame
-                    if ready is not None and ready[0] is item and ready[1:4] == (ts, tc, mav.seq):
-                        frame = ready[4]
-                    else:
-                        frame = self._item_frame(item, ts, tc, mav.seq)
-                    self._send_frame(frame)
+                    continue
+                wait = min(deadline, self._next_heartbeat) - now
+                if not select.select([port], [], [], wait)[0]:
+                    continue
+                data = recv()
+                if not data:
+                    continue
+                parsed = parse(data)
+                seq = -1
+                if parsed is not None and parsed[2] in requests:
+                    sysid, compid, msgid, (asked, p_ts, p_tc, p_type) = parsed
+                    if (
+                        sysid == ts
+                        and p_ts in ok_ts
+                        and p_tc in ok_tc
+                        and p_type == mission_type
+                        and 0 <= asked < count
+                    ):
+                        seq = asked
+                if seq >= 0:
+                    self._send_item_fast(op.items[seq], ts, tc)
                     if not select.select([port], [], [], 0)[0]:
                         _hand_over()  # nothing for us yet: let the woken vehicle run first
                     key = (sysid, compid, self._fast_kind[msgid])
                     heard[key] = heard.get(key, 0) + 1
                     op.answer(seq, legacy=requests[msgid])
-                    deadline = op.deadline
                     if seq + 1 < count:
                         self._prepare_item(op.items[seq + 1])
-                    if progress is not None and op.progress != shown:
-                        shown = op.progress
-                        progress(phase, *shown)
-                    continue
-            msg = self._from_datagram(bytes(data), parsed)
+                else:
+                    msg = self._from_datagram(bytes(data), parsed)
             if msg is not None:
                 for out in op.receive(msg):
                     self.send(out)
-                deadline = op.deadline
+            deadline = op.deadline
             if progress is not None and op.progress != shown:
                 shown = op.progress
                 progress(phase, *shown)

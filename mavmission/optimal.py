@@ -306,8 +306,11 @@ def _chord_stage(
         to_goal=to_goal,
         length_lb=length_lb,
     )
-    if path is None:
-        return None
+    return None if path is None else _refined_or_raw(path, obs, tc, deadline)
+
+
+def _refined_or_raw(path: list[Vec], obs: Obstacles, tc: float, deadline: float) -> list[Vec]:
+    """The polished path if it stays free and is cheaper, else the search's own path."""
     ref = refine_path(path, obs, tc, None, deadline)
     if obs.path_free(ref) and _cost(ref, tc) < _cost(path, tc):
         return ref
@@ -333,10 +336,7 @@ def _lane_stage(
     path = plan_lanes(obs, start, goal, tc, guides, ub, LANE_DISCS, lines, LANE_BINS, through, band)
     if path is None or not obs.path_free(path):
         return None
-    ref = refine_path(path, obs, tc, None, deadline)
-    if obs.path_free(ref) and _cost(ref, tc) < _cost(path, tc):
-        return ref
-    return path
+    return _refined_or_raw(path, obs, tc, deadline)
 
 
 def _geodesic_lookup(obs: Obstacles, roots: list[Vec]) -> Callable[[Vec], Vec]:
