@@ -300,6 +300,8 @@ class Connection:
         self._next_heartbeat = 0.0
         self._udp = self.endpoint.kind in ("udpin", "udpout")
         self._queue: list[Any] = []
+        #: Until when a reply to what we sent last is worth spinning for (see REPLY_SPIN_S).
+        self._reply_due = 0.0
         #: Hand-rolled framing for the hot messages; signed links stay with pymavlink,
         #: which signs and checks signatures.
         self._udpout = self.endpoint.kind == "udpout"
@@ -370,6 +372,7 @@ class Connection:
     def send(self, msg: Message) -> None:
         """Encode one protocol message for the target vehicle."""
         ts, tc = self.target_system, self.target_component
+        self._reply_due = time.monotonic() + REPLY_SPIN_S
         if isinstance(msg, Item) and self._fast_item is not None:
             self._send_item_fast(msg.item, ts, tc)
         elif isinstance(msg, Item):
@@ -431,6 +434,7 @@ class Connection:
             frame = self._item_frame(item, ts, tc, mav.seq)
         self._next_frame = None
         self._send_frame(frame)
+        self._reply_due = time.monotonic() + REPLY_SPIN_S
 
     def _send_frame(self, frame: bytes) -> None:
         """Send one frame we framed ourselves; pymavlink's sequence number and counters
@@ -466,18 +470,33 @@ class Connection:
 
     def _datagram(self, timeout_s: float) -> bytes | None:
         """The next UDP datagram that arrives within ``timeout_s``, or None."""
-        wait = max(0.0, timeout_s)
-        end = time.monotonic() + wait
-        port = self.master.port
+        end = time.monotonic() + max(0.0, timeout_s)
         while True:
-            ready, _, _ = select.select([port], [], [], wait)
-            if ready:
-                data = self.master.recv()  # pymavlink's: it tracks udpin peers
-                if data:
-                    return bytes(data)
-            wait = end - time.monotonic()
-            if wait <= 0:
+            data = self._await_datagram(end - time.monotonic())
+            if data is not None:
+                return data
+            if time.monotonic() >= end:
                 return None
+
+    def _await_datagram(self, wait_s: float) -> bytes | None:
+        """A UDP datagram if one arrives within ``wait_s``; None when none did, and early
+        (without waiting) while a reply is due, so that callers keep their timers.
+
+        While a reply to what we just sent is due (REPLY_SPIN_S), the socket is polled, and
+        the CPU offered to whoever else is runnable here, instead of sleeping in select().
+        """
+        recv = self.master.recv  # pymavlink's: it tracks udpin peers
+        if time.monotonic() < self._reply_due:
+            data = recv()
+            if data:
+                return bytes(data)
+            _hand_over()
+            return None
+        if select.select([self.master.port], [], [], max(0.0, wait_s))[0]:
+            data = recv()
+            if data:
+                return bytes(data)
+        return None
 
     def _parse_datagram(self, data: bytes) -> Any:
         """Parse one datagram on its own with pymavlink; return its first message.
@@ -751,8 +770,8 @@ class Connection:
             for i, name in self._fast_kind.items()
             if name in ("MISSION_REQUEST", "MISSION_REQUEST_INT")
         }
-        master = self.master
-        port, recv = master.port, master.recv
+        port = self.master.port
+        wait_for = self._await_datagram
         ts, tc = self.target_system, self.target_component
         ok_ts, ok_tc = (0, self.source_system), (0, self.source_component)
         mission_type, count, heard = op.mission_type, op.count, self._heard
@@ -771,11 +790,8 @@ class Connection:
                         self.send(out)
                     deadline = op.deadline
                     continue
-                wait = min(deadline, self._next_heartbeat) - now
-                if not select.select([port], [], [], wait)[0]:
-                    continue
-                data = recv()
-                if not data:
+                data = wait_for(min(deadline, self._next_heartbeat) - now)
+                if data is None:
                     continue
                 parsed = parse(data)
                 seq = -1
@@ -799,7 +815,7 @@ class Connection:
                     if seq + 1 < count:
                         self._prepare_item(op.items[seq + 1])
                 else:
-                    msg = self._from_datagram(bytes(data), parsed)
+                    msg = self._from_datagram(data, parsed)
             if msg is not None:
                 for out in op.receive(msg):
                     self.send(out)
@@ -838,20 +854,30 @@ class Connection:
 
 
 def _hand_over() -> None:
-    """Let a process our datagram just woke run before our bookkeeping.
+    """Let a process our datagram just woke run before our bookkeeping (and between our
+    polls for its reply).
 
     On one host (SITL, the fake autopilot, a relay) the kernel often wakes the receiver on
-    the sender's CPU; it would then wait for our bookkeeping before it can answer. Called
-    only when no datagram waits for us (else the woken side has run already, and yielding
-    would put its own bookkeeping before our answer). Measured through a loopback relay:
-    144 -> 106 us for our side of each round trip. A no-op when nothing else is runnable
-    here (and on systems without sched_yield).
+    the sender's CPU; it would then wait for our bookkeeping before it can answer. After a
+    send it is called only when no datagram waits for us (else the woken side has run
+    already, and yielding would put its own bookkeeping before our answer). Measured
+    through a loopback relay: 144 -> 106 us for our side of each round trip. A no-op when
+    nothing else is runnable here (and on systems without sched_yield).
     """
     if _SCHED_YIELD is not None:
         _SCHED_YIELD()
 
 
 _SCHED_YIELD: Callable[[], None] | None = getattr(os, "sched_yield", None)
+
+#: How long after sending we poll for the reply instead of sleeping in select(). Waking a
+#: sleeping process costs 130-190 us on this class of VM (an idle virtual CPU halts, and the
+#: wake-up must go through the hypervisor), more than a loopback vehicle takes to answer,
+#: so on loopback every round trip paid it. Polling this long, and no longer, bounds the
+#: CPU spent per message (spin-then-block); a vehicle on a radio link, which answers in
+#: milliseconds, is then waited for with select() as before. Measured with
+#: ``python bench/upload.py``: +20-35 % items/s against our fake and MAVSDK's server.
+REPLY_SPIN_S = 500e-6
 
 
 @contextmanager

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import socket
 import threading
+import time
 from typing import Any
 
 import pytest
@@ -17,7 +18,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from mavmission.frames import SingleFrameParser, encode, item_int_payload
 from mavmission.items import MissionItem
-from mavmission.link import Connection
+from mavmission.link import REPLY_SPIN_S, Connection
 from mavmission.protocol import Ack, Count, Item, Request, UploadOp
 
 REQUEST_INT = mavlink2.MAVLink_mission_request_int_message
@@ -417,3 +418,37 @@ def test_count_frame_is_byte_identical_to_pymavlink(
     finally:
         conn.close()
         peer.close()
+
+
+def test_a_reply_is_caught_while_polling_for_it_and_after_the_polling_window(
+    udp_peer: socket.socket,
+) -> None:
+    """Right after a send the client polls instead of sleeping (REPLY_SPIN_S); that must
+    change when a reply is seen, never whether, and must keep every timeout."""
+    conn = _connection(udp_peer.getsockname()[1])
+    ack = pymavlink_pack(ACK(245, 190, 0, 0), 0, 1, 1)
+    try:
+        before = time.monotonic()
+        conn.send(Request(0, 0))
+        assert before + REPLY_SPIN_S <= conn._reply_due <= time.monotonic() + REPLY_SPIN_S
+        _, client = udp_peer.recvfrom(300)
+        udp_peer.sendto(ack, client)
+        assert conn.receive(2.0) == Ack(0, 0)
+
+        conn.send(Request(1, 0))
+        udp_peer.recvfrom(300)
+        start = time.monotonic()
+        assert conn.receive(0.02) is None  # nothing came: the whole timeout was waited
+        assert time.monotonic() - start >= 0.02
+        assert conn.receive(0.0) is None
+
+        conn.send(Request(2, 0))
+        udp_peer.recvfrom(300)
+        late = threading.Timer(20 * REPLY_SPIN_S, udp_peer.sendto, (ack, client))
+        late.start()  # long after the polling window: select() must still see it
+        try:
+            assert conn.receive(2.0) == Ack(0, 0)
+        finally:
+            late.cancel()
+    finally:
+        conn.close()
