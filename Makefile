@@ -34,6 +34,7 @@ bench:
 	$(PY) -m pip install --quiet -e '.[bench]'
 	$(PY) bench/planner.py $(SCENARIOS)
 	$(PY) bench/upload.py
+	$(PY) bench/download.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info .mypy_cache .pytest_cache .ruff_cache .hypothesis

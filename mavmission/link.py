@@ -113,8 +113,8 @@ _FAST_LAYOUT = {
     ],
     "MISSION_COUNT": ["count", "target_system", "target_component", "mission_type"],
 }  # fmt: skip
-#: Of those, the ones we only send (the rest is what the fast parser decodes).
-_FAST_OUT = ("MISSION_ITEM_INT", "MISSION_COUNT")
+#: Of those, the ones the fast parser decodes (uploads get requests and ACKs, downloads items).
+_FAST_IN = ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_ITEM_INT")
 
 
 class _Slow:
@@ -334,10 +334,11 @@ class Connection:
         fast = {} if signing_key is not None or hooked else _fast_classes(self.master.mav)
         self._fast_item: Any = fast.get("MISSION_ITEM_INT")
         self._fast_count: Any = fast.get("MISSION_COUNT")
-        hot_in = [cls for name, cls in fast.items() if name not in _FAST_OUT]
+        self._fast_request: Any = fast.get("MISSION_REQUEST_INT")
+        hot_in = [cls for name, cls in fast.items() if name in _FAST_IN]
         self._fast_rx = SingleFrameParser(hot_in) if hot_in else None
         self._fast_kind: dict[int, str] = {
-            cls.id: name for name, cls in fast.items() if name not in _FAST_OUT
+            cls.id: name for name, cls in fast.items() if name in _FAST_IN
         }
 
     def _reject_unsigned(self, _mav: Any, _msg_id: int) -> bool:
@@ -387,6 +388,11 @@ class Connection:
             # The first packet of every upload: pymavlink's pack would add ~40 us to it.
             cls, mav = self._fast_count, self.master.mav
             payload = cls.unpacker.pack(msg.count, ts, tc, msg.mission_type)
+            self._send_frame(encode(cls.id, cls.crc_extra, payload, mav.seq, *self._source))
+        elif isinstance(msg, Request) and self._fast_request is not None:
+            # Once per item of a download (and of every verification).
+            cls, mav = self._fast_request, self.master.mav
+            payload = cls.unpacker.pack(msg.seq, ts, tc, msg.mission_type)
             self._send_frame(encode(cls.id, cls.crc_extra, payload, mav.seq, *self._source))
         elif isinstance(msg, Count):
             self._send_raw(lambda mav: mav.mission_count_send(ts, tc, msg.count, msg.mission_type))
@@ -534,12 +540,22 @@ class Connection:
         self._heard[key] = self._heard.get(key, 0) + 1
         if sysid != self.target_system:
             return None
-        if kind == "MISSION_ACK":
+        if kind == "MISSION_ITEM_INT":
+            p1, p2, p3, p4, x, y, z, seq, command, ts, tc, frame, current, cont, mission_type = f
+        elif kind == "MISSION_ACK":
             ts, tc, result, mission_type = f
         else:
             seq, ts, tc, mission_type = f
         if ts not in (0, self.source_system) or tc not in (0, self.source_component):
             return None
+        if kind == "MISSION_ITEM_INT":
+            return Item(
+                MissionItem(
+                    seq=seq, frame=frame, command=command, current=current, autocontinue=cont,
+                    param1=p1, param2=p2, param3=p3, param4=p4, x=x, y=y, z=z,
+                    mission_type=mission_type,
+                )
+            )  # fmt: skip
         if kind == "MISSION_ACK":
             return Ack(result, mission_type)
         return Request(seq, mission_type, legacy=kind == "MISSION_REQUEST")

@@ -400,9 +400,14 @@ def test_upload_survives_what_the_fast_path_hands_to_the_state_machine(
         conn.close()
 
 
-@given(count=st.integers(0, 65535), mission_type=st.sampled_from([0, 1, 2]), seq=u8)
-def test_count_frame_is_byte_identical_to_pymavlink(
-    count: int, mission_type: int, seq: int
+@given(
+    kind=st.sampled_from(["count", "request"]),
+    value=st.integers(0, 65535),
+    mission_type=st.sampled_from([0, 1, 2]),
+    seq=u8,
+)
+def test_count_and_request_frames_are_byte_identical_to_pymavlink(
+    kind: str, value: int, mission_type: int, seq: int
 ) -> None:
     peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     peer.bind(("127.0.0.1", 0))
@@ -410,14 +415,48 @@ def test_count_frame_is_byte_identical_to_pymavlink(
     conn = _connection(peer.getsockname()[1])
     try:
         conn.master.mav.seq = seq
-        conn.send(Count(count, mission_type))
+        if kind == "count":
+            conn.send(Count(value, mission_type))
+            msg: Any = mavlink2.MAVLink_mission_count_message(1, 1, value, mission_type)
+        else:
+            conn.send(Request(value, mission_type))
+            msg = REQUEST_INT(1, 1, value, mission_type)
         data, _ = peer.recvfrom(300)
-        msg = mavlink2.MAVLink_mission_count_message(1, 1, count, mission_type)
         assert data == pymavlink_pack(msg, seq, 245, 190)
         assert conn.master.mav.seq == (seq + 1) % 256
     finally:
         conn.close()
         peer.close()
+
+
+@settings(max_examples=200, deadline=None)
+@given(item=items, to_us=st.sampled_from([(245, 190), (0, 0), (245, 0), (9, 190)]))
+def test_downloaded_items_decode_as_through_pymavlink(
+    item: MissionItem, to_us: tuple[int, int]
+) -> None:
+    """A download's MISSION_ITEM_INT decoded by the fast parser is exactly what pymavlink's
+    decoding makes of it (NaN and -0.0 included), or dropped alike when not for us."""
+    conn = _connection(9)  # nothing is sent
+    try:
+        data = pymavlink_pack(
+            ITEM_INT(
+                *to_us, item.seq, item.frame, item.command, item.current, item.autocontinue,
+                item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z,
+                item.mission_type,
+            ),
+            0, 1, 1,
+        )  # fmt: skip
+        parsed = conn._fast_rx.parse(data) if conn._fast_rx is not None else None
+        assert parsed is not None
+        fast = conn._decode_parsed(parsed)
+        slow = conn._from_raw(mavlink2.MAVLink(None).decode(bytearray(data)))
+        assert repr(fast) == repr(slow)
+        if to_us[0] == 9:
+            assert fast is None
+        else:
+            assert isinstance(fast, Item) and repr(fast.item) == repr(item)
+    finally:
+        conn.close()
 
 
 def test_a_reply_is_caught_while_polling_for_it_and_after_the_polling_window(
