@@ -300,10 +300,8 @@ class Connection:
         self._next_heartbeat = 0.0
         self._udp = self.endpoint.kind in ("udpin", "udpout")
         self._queue: list[Any] = []
-        #: Until when a reply to what we sent last is worth spinning for (see REPLY_SPIN_S).
+        #: Until when a reply to what we sent last is polled for (see REPLY_SPIN_S).
         self._reply_due = 0.0
-        #: Hand-rolled framing for the hot messages; signed links stay with pymavlink,
-        #: which signs and checks signatures.
         self._udpout = self.endpoint.kind == "udpout"
         #: id(item) -> (item, the target system and component it was packed for, its
         #: MISSION_ITEM_INT body and tail as :func:`mavmission.frames.prepare` makes them).
@@ -386,14 +384,10 @@ class Connection:
             )  # fmt: skip
         elif isinstance(msg, Count) and self._fast_count is not None:
             # The first packet of every upload: pymavlink's pack would add ~40 us to it.
-            cls, mav = self._fast_count, self.master.mav
-            payload = cls.unpacker.pack(msg.count, ts, tc, msg.mission_type)
-            self._send_frame(encode(cls.id, cls.crc_extra, payload, mav.seq, *self._source))
+            self._send_packed(self._fast_count, msg.count, ts, tc, msg.mission_type)
         elif isinstance(msg, Request) and self._fast_request is not None:
             # Once per item of a download (and of every verification).
-            cls, mav = self._fast_request, self.master.mav
-            payload = cls.unpacker.pack(msg.seq, ts, tc, msg.mission_type)
-            self._send_frame(encode(cls.id, cls.crc_extra, payload, mav.seq, *self._source))
+            self._send_packed(self._fast_request, msg.seq, ts, tc, msg.mission_type)
         elif isinstance(msg, Count):
             self._send_raw(lambda mav: mav.mission_count_send(ts, tc, msg.count, msg.mission_type))
         elif isinstance(msg, Request):
@@ -441,6 +435,11 @@ class Connection:
         self._next_frame = None
         self._send_frame(frame)
         self._reply_due = time.monotonic() + REPLY_SPIN_S
+
+    def _send_packed(self, cls: Any, *fields: Any) -> None:
+        """One message of pymavlink class ``cls``, fields in its wire order, framed here."""
+        payload = cls.unpacker.pack(*fields)
+        self._send_frame(encode(cls.id, cls.crc_extra, payload, self.master.mav.seq, *self._source))
 
     def _send_frame(self, frame: bytes) -> None:
         """Send one frame we framed ourselves; pymavlink's sequence number and counters
