@@ -20,7 +20,6 @@ import dataclasses
 import json
 import os
 import statistics
-import subprocess
 import sys
 import threading
 import time
@@ -28,7 +27,15 @@ from typing import Any
 
 os.environ.setdefault("MAVLINK20", "1")
 
-from upload import TRY_TIMEOUT_S, make_items, mavsdk_server, our_fake, our_upload, same
+from upload import (
+    TRY_TIMEOUT_S,
+    helper_result,
+    make_items,
+    mavsdk_server,
+    our_fake,
+    our_upload,
+    same,
+)
 
 from mavmission.items import MissionItem
 
@@ -82,15 +89,9 @@ def our_download(url: str) -> tuple[bool, float, list[MissionItem] | str]:
 
 
 def client_try(client: str, url: str) -> tuple[bool, float, list[MissionItem] | str]:
-    cmd = [sys.executable, __file__, "--client", client, "--url", url]
-    try:
-        run = subprocess.run(cmd, capture_output=True, text=True, timeout=TRY_TIMEOUT_S + 60)
-    except subprocess.TimeoutExpired:
-        return False, TRY_TIMEOUT_S, "client process did not end"
-    lines = [x for x in run.stdout.splitlines() if x.startswith("result ")]
-    if not lines:
-        return False, 0.0, f"client process failed: {run.stderr.strip()[-80:]}"
-    got = json.loads(lines[-1].removeprefix("result "))
+    got = helper_result([sys.executable, __file__, "--client", client, "--url", url])
+    if isinstance(got, tuple):
+        return got
     what = got["items"]
     items = [MissionItem(**r) for r in what] if isinstance(what, list) else str(what)
     return bool(got["ok"]), float(got["seconds"]), items

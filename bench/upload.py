@@ -274,20 +274,24 @@ def client_try(client: str, url: str, n: int, *, verify: bool) -> tuple[bool, fl
     benchmark's own process, after MAVSDK's tries, our client measured up to a third slower
     (cause not pinned down: MAVSDK's threads do end with ``destroy()``)."""
     cmd = [sys.executable, __file__, "--client", client, "--url", url, "--items", str(n)]
+    got = helper_result([*cmd, *(["--verify"] if verify else [])])
+    if isinstance(got, tuple):
+        return got
+    return bool(got["ok"]), float(got["seconds"]), str(got["why"])
+
+
+def helper_result(cmd: list[str]) -> dict[str, Any] | tuple[bool, float, str]:
+    """Run a helper process that prints its outcome as one ``result {json}`` line; the
+    parsed outcome, or a failed try's ``(False, seconds, why)``."""
     try:
-        run = subprocess.run(
-            [*cmd, *(["--verify"] if verify else [])],
-            capture_output=True,
-            text=True,
-            timeout=TRY_TIMEOUT_S + 60,
-        )
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=TRY_TIMEOUT_S + 60)
     except subprocess.TimeoutExpired:
         return False, TRY_TIMEOUT_S, "client process did not end"
     lines = [x for x in run.stdout.splitlines() if x.startswith("result ")]
     if not lines:
         return False, 0.0, f"client process failed: {run.stderr.strip()[-80:]}"
-    got = json.loads(lines[-1].removeprefix("result "))
-    return bool(got["ok"]), float(got["seconds"]), str(got["why"])
+    got: dict[str, Any] = json.loads(lines[-1].removeprefix("result "))
+    return got
 
 
 def run_cells(
