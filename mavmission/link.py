@@ -886,12 +886,13 @@ def _hand_over() -> None:
 _SCHED_YIELD: Callable[[], None] | None = getattr(os, "sched_yield", None)
 
 #: How long after sending we poll for the reply instead of sleeping in select(). Waking a
-#: sleeping process costs 130-190 us on this class of VM (an idle virtual CPU halts, and the
-#: wake-up must go through the hypervisor), more than a loopback vehicle takes to answer,
-#: so on loopback every round trip paid it. Polling this long, and no longer, bounds the
-#: CPU spent per message (spin-then-block); a vehicle on a radio link, which answers in
-#: milliseconds, is then waited for with select() as before. Measured with
-#: ``python bench/upload.py``: +20-35 % items/s against our fake and MAVSDK's server.
+#: sleeping process costs 130-190 us on this class of VM (likely because it has no cpuidle
+#: driver: an idle virtual CPU halts, and its wake-up goes through the hypervisor), more
+#: than a loopback vehicle takes to answer, so on loopback every round trip paid it. Polling
+#: this long, and no longer, bounds the CPU spent per message (spin-then-block); a vehicle
+#: on a radio link, which answers in milliseconds, is then waited for with select() as
+#: before. In an interleaved A/B with ``bench/upload.py``'s harness: +16-34 % items/s
+#: against our fake and MAVSDK's server.
 REPLY_SPIN_S = 500e-6
 
 
