@@ -9,8 +9,8 @@ Verification after every upload is a download, so this is also what ``--verify``
 default) adds to an upload. Each try starts a fresh vehicle (as in ``bench/upload.py``),
 loads it with the items by an upload that is not timed, then downloads the mission list
 with one client in a fresh process of its own; the two clients' tries alternate. A try
-counts when the client got exactly the items the vehicle holds. Items/s is the median
-over the counted tries.
+counts when the client got exactly the items uploaded. Items/s is the median over the
+counted tries.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from upload import (
     TRY_TIMEOUT_S,
     helper_result,
     make_items,
+    mavsdk_mission_raw,
     mavsdk_server,
     our_fake,
     our_upload,
@@ -41,17 +42,9 @@ from mavmission.items import MissionItem
 
 
 def mavsdk_download(url: str) -> tuple[bool, float, list[MissionItem] | str]:
-    import mavsdk
-    from mavsdk.plugins.mission_raw import MissionRaw
-
-    config = mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION)
-    sdk = mavsdk.Mavsdk(config)
-    try:
-        sdk.add_any_connection(f"udpout://{url.split(':', 1)[1]}")
-        system = sdk.first_autopilot(15.0)
-        if system is None:
+    with mavsdk_mission_raw(url) as raw:
+        if raw is None:
             return False, 0.0, "no autopilot"
-        raw = MissionRaw(system)
         done = threading.Event()
         outcome: list[Any] = []
 
@@ -70,8 +63,6 @@ def mavsdk_download(url: str) -> tuple[bool, float, list[MissionItem] | str]:
             return False, elapsed, result.name
         fields = MissionItem.__dataclass_fields__
         return True, elapsed, [MissionItem(**{k: getattr(i, k) for k in fields}) for i in got]
-    finally:
-        sdk.destroy()
 
 
 def our_download(url: str) -> tuple[bool, float, list[MissionItem] | str]:

@@ -191,20 +191,29 @@ def serve_mavsdk(loss: float, seed: int) -> int:
 # ---------------------------------------------------------------------- clients
 
 
-def mavsdk_upload(url: str, items: list[MissionItem]) -> tuple[bool, float, str]:
+@contextlib.contextmanager
+def mavsdk_mission_raw(url: str) -> Iterator[Any]:
+    """MAVSDK's ``mission_raw`` client, as a ground station on ``url`` (pymavlink style);
+    None when no autopilot appears."""
     import mavsdk
-    from mavsdk.plugins.mission_raw import MissionItem as SdkItem
     from mavsdk.plugins.mission_raw import MissionRaw
 
     config = mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION)
     sdk = mavsdk.Mavsdk(config)
     try:
-        host_port = url.split(":", 1)[1]
-        sdk.add_any_connection(f"udpout://{host_port}")
+        sdk.add_any_connection(f"udpout://{url.split(':', 1)[1]}")
         system = sdk.first_autopilot(15.0)
-        if system is None:
+        yield None if system is None else MissionRaw(system)
+    finally:
+        sdk.destroy()
+
+
+def mavsdk_upload(url: str, items: list[MissionItem]) -> tuple[bool, float, str]:
+    from mavsdk.plugins.mission_raw import MissionItem as SdkItem
+
+    with mavsdk_mission_raw(url) as raw:
+        if raw is None:
             return False, 0.0, "no autopilot"
-        raw = MissionRaw(system)
         sdk_items = [SdkItem(**{k: getattr(i, k) for k in i.__dataclass_fields__}) for i in items]
         done = threading.Event()
         outcome: list[Any] = []
@@ -221,8 +230,6 @@ def mavsdk_upload(url: str, items: list[MissionItem]) -> tuple[bool, float, str]
         elapsed = time.monotonic() - start
         ok = outcome[0].name == "SUCCESS"
         return ok, elapsed, "" if ok else outcome[0].name
-    finally:
-        sdk.destroy()
 
 
 def our_upload(url: str, items: list[MissionItem], *, verify: bool) -> tuple[bool, float, str]:

@@ -569,21 +569,26 @@ class FakeAutopilot:
             self._inbound.submit(msg, now)
         self._pump(now)
 
+    def _unsaved(self, *, force: bool = False) -> bool:
+        """Whether the store is due: the lists changed since the last write, and no upload
+        is under way unless ``force`` (at stop), since the ArduPilot flavour changes its
+        list with every item. The caller holds ``self._cond``."""
+        if self._vehicle.generation == self._saved_generation:
+            return False
+        return force or not self._vehicle.busy
+
     def _save_pending(self) -> bool:
         if self.store_path is None:
             return False
         with self._cond:
-            return self._vehicle.generation != self._saved_generation and not self._vehicle.busy
+            return self._unsaved()
 
     def _save(self, *, force: bool = False) -> None:
-        """Write the store when the lists changed; mid-upload only when ``force`` (at stop),
-        since the ArduPilot flavour changes its list with every item."""
+        """Write the store when it is due (see :meth:`_unsaved`)."""
         if self.store_path is None:
             return
         with self._cond:
-            if self._vehicle.generation == self._saved_generation:
-                return
-            if self._vehicle.busy and not force:
+            if not self._unsaved(force=force):
                 return
             text = _store_text(self._vehicle)
             generation = self._vehicle.generation

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from mavmission.spatial import Obstacles
+from mavmission.spatial import Obstacles, box_exit_distance
 
 Vec = np.ndarray[Any, Any]
 
@@ -195,13 +195,7 @@ def disc_lines(
 
 def _workspace_exit(obs: Obstacles, o: Vec, dirs: Vec) -> Vec:
     """Distance from each origin along its unit direction to the search box or the bounds."""
-    out = np.full(len(o), np.inf)
-    for ax in range(2):
-        d = dirs[:, ax]
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            ta = np.where(d > 0, (obs.search_hi[ax] - o[:, ax]) / d, np.inf)
-            tb = np.where(d < 0, (obs.search_lo[ax] - o[:, ax]) / d, np.inf)
-        out = np.minimum(out, np.minimum(ta, tb))
+    out = box_exit_distance(o, dirs, obs.search_lo, obs.search_hi)
     if obs.A is not None and obs.b is not None:
         sp = dirs @ obs.A.T
         sl = obs.b[None, :] - o @ obs.A.T
@@ -397,9 +391,8 @@ def prune_lines(
 
 def _turn_price(tc: float, turns: Vec) -> Vec:
     """``tc x turns`` with an unreachable line (inf turns) priced inf even when tc = 0."""
-    return np.asarray(
-        np.where(np.isfinite(turns), tc * np.where(np.isfinite(turns), turns, 0), np.inf)
-    )
+    finite = np.isfinite(turns)
+    return np.asarray(np.where(finite, tc * np.where(finite, turns, 0), np.inf))
 
 
 def _turns_to(m: int, a: Vec, b: Vec, roots: Vec) -> Vec:

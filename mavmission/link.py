@@ -523,14 +523,12 @@ class Connection:
             return None
         return self._queue.pop(0) if self._queue else None
 
-    def _decode_fast(self, data: bytes) -> Message | _Slow | None:
-        """MISSION_REQUEST(_INT) and MISSION_ACK straight from the datagram (the upload's
-        hot path, see :mod:`mavmission.frames`); ``_SLOW`` for anything else."""
-        return self._decode_parsed(self._fast_rx.parse(data) if self._fast_rx else None)
-
     def _decode_parsed(
         self, parsed: tuple[int, int, int, tuple[Any, ...]] | None
     ) -> Message | _Slow | None:
+        """A datagram the fast parser decoded (MISSION_REQUEST(_INT), MISSION_ACK or
+        MISSION_ITEM_INT, see :mod:`mavmission.frames`) as a protocol message, None when it
+        is not for us; ``_SLOW`` when the parser left it to pymavlink (``parsed`` None)."""
         if parsed is None:
             return _SLOW
         sysid, compid, msgid, f = parsed

@@ -475,7 +475,8 @@ def _may_cut(
 def box_exit_distance(
     q: np.ndarray, dirs: np.ndarray, lo: np.ndarray, hi: np.ndarray
 ) -> np.ndarray:
-    """Distance from ``q`` along each unit direction to the boundary of the box."""
+    """Distance from ``q`` (one point, or one per direction) along each unit direction to
+    the boundary of the box."""
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         tpos = np.where(dirs > 0, (hi - q) / dirs, np.inf)
         tneg = np.where(dirs < 0, (lo - q) / dirs, np.inf)
