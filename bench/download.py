@@ -38,7 +38,7 @@ from upload import (
     same,
 )
 
-from mavmission.items import MissionItem
+from mavmission.mission.items import MissionItem
 
 
 def mavsdk_download(url: str) -> tuple[bool, float, list[MissionItem] | str]:
@@ -67,8 +67,9 @@ def mavsdk_download(url: str) -> tuple[bool, float, list[MissionItem] | str]:
 
 def our_download(url: str) -> tuple[bool, float, list[MissionItem] | str]:
     from mavmission.errors import MavmissionError
-    from mavmission.items import MissionType
-    from mavmission.link import connect, download_mission
+    from mavmission.mavlink.connection import connect
+    from mavmission.mavlink.transfers import download_mission
+    from mavmission.mission.items import MissionType
 
     with connect(url, heartbeat_timeout_s=15.0) as conn:
         start = time.monotonic()

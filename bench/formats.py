@@ -15,10 +15,10 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from mavmission.mapfile import load_map
-from mavmission.mission import build_mission
-from mavmission.qgcplan import from_plan, to_plan
-from mavmission.wpl import from_wpl, to_wpl
+from mavmission.files.qgcplan import from_plan, to_plan
+from mavmission.files.wpl import from_wpl, to_wpl
+from mavmission.mission.build import build_mission
+from mavmission.world.mapfile import load_map
 
 REPEAT = 5
 

@@ -27,11 +27,11 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from mavmission.geometry import check_path, path_cost
-from mavmission.mapfile import load_map
-from mavmission.planner import plan
-from mavmission.problem import PlanResult, Problem
-from mavmission.spatial import Obstacles
+from mavmission.planning.dispatch import plan
+from mavmission.planning.geometry import check_path, path_cost
+from mavmission.planning.problem import PlanResult, Problem
+from mavmission.planning.spatial import Obstacles
+from mavmission.world.mapfile import load_map
 
 
 @dataclass
@@ -163,11 +163,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     have_seed = False
     if "seed" in methods:
         try:
-            import mavmission.seed  # noqa: F401
+            import mavmission.planning.seed  # noqa: F401
 
             have_seed = True
         except ImportError:
-            print("seed: mavmission.seed is not installed; skipped", file=sys.stderr)
+            print("seed: mavmission.planning.seed is not installed; skipped", file=sys.stderr)
     have_ompl = False
     if "ompl" in methods:
         try:

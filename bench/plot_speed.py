@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mavmission.plot import plot_plan
-from mavmission.problem import PlanResult, PlanStatus, Problem
+from mavmission.files.plot import plot_plan
+from mavmission.planning.problem import PlanResult, PlanStatus, Problem
 
 
 def main(sizes: list[int]) -> None:

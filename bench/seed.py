@@ -11,10 +11,10 @@ import argparse
 import time
 from pathlib import Path
 
-from mavmission.geometry import check_path
-from mavmission.mapfile import load_map
-from mavmission.problem import Problem
-from mavmission.seed import plan_seed
+from mavmission.planning.geometry import check_path
+from mavmission.planning.problem import Problem
+from mavmission.planning.seed import plan_seed
+from mavmission.world.mapfile import load_map
 
 
 def main() -> None:

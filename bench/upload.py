@@ -37,8 +37,8 @@ from typing import Any
 
 os.environ.setdefault("MAVLINK20", "1")
 
-from mavmission.fakeautopilot import read_store, spawn_fake_autopilot
-from mavmission.items import MissionItem
+from mavmission.mavlink.fake import read_store, spawn_fake_autopilot
+from mavmission.mission.items import MissionItem
 
 #: Upload attempts that take longer than this are stopped and counted as failed.
 TRY_TIMEOUT_S = 90.0
@@ -144,7 +144,7 @@ def serve_mavsdk(loss: float, seed: int) -> int:
     import mavsdk
     from mavsdk.plugins.mission_raw_server import MissionRawServer
 
-    from mavmission.faults import FaultSpec, UdpRelay
+    from mavmission.mavlink.faults import FaultSpec, UdpRelay
 
     probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     probe.bind(("127.0.0.1", 0))
@@ -234,8 +234,9 @@ def mavsdk_upload(url: str, items: list[MissionItem]) -> tuple[bool, float, str]
 
 def our_upload(url: str, items: list[MissionItem], *, verify: bool) -> tuple[bool, float, str]:
     from mavmission.errors import MavmissionError
-    from mavmission.items import Mission
-    from mavmission.link import connect, upload_mission
+    from mavmission.mavlink.connection import connect
+    from mavmission.mavlink.transfers import upload_mission
+    from mavmission.mission.items import Mission
 
     with connect(url, heartbeat_timeout_s=15.0) as conn:
         start = time.monotonic()

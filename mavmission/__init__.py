@@ -18,7 +18,7 @@ from mavmission.errors import (
     TransferTimeout,
     VerificationError,
 )
-from mavmission.mapfile import MapSpec, load_map, parse_map
+from mavmission.world.mapfile import MapSpec, load_map, parse_map
 
 __version__ = "0.1.0"
 

@@ -15,12 +15,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mavmission.errors import MissionFileError, NoPathError
-from mavmission.items import Mission
-from mavmission.mapfile import MapSpec
-from mavmission.problem import PlanResult, Problem
+from mavmission.mission.items import Mission
+from mavmission.planning.problem import PlanResult, Problem
+from mavmission.world.mapfile import MapSpec
 
 if TYPE_CHECKING:
-    from mavmission.link import ProgressCallback
+    from mavmission.mavlink.connection import ProgressCallback
 
 __all__ = ["JobOptions", "JobReport", "run_job"]
 
@@ -101,12 +101,12 @@ def run_job(
     Raises :class:`NoPathError` (exit 3) when the planner finds no path, input errors (exit 2)
     for bad options, and :class:`~mavmission.errors.LinkError` (exit 4) from the upload.
     """
-    from mavmission.mission import build_mission
-    from mavmission.missionfile import export_files, file_kind
-    from mavmission.planner import plan
+    from mavmission.files.missionfile import export_files, file_kind
+    from mavmission.mission.build import build_mission
+    from mavmission.planning.dispatch import plan
 
     if options.upload_url is not None:
-        from mavmission.link import parse_url
+        from mavmission.mavlink.url import parse_url
 
         parse_url(options.upload_url)  # a bad URL is bad input: fail before planning
     for target in (options.plan_file, options.wpl_file):
@@ -132,7 +132,7 @@ def run_job(
     report = JobReport(spec, problem, result, mission, timings=timings)
     t0 = time.perf_counter()
     if options.plot_file is not None:
-        from mavmission.plot import plot_plan
+        from mavmission.files.plot import plot_plan
 
         plot_plan(
             problem,
@@ -153,8 +153,9 @@ def run_job(
     timings["files"] = time.perf_counter() - t0
 
     if options.upload_url is not None and not options.dry_run:
-        from mavmission.link import connect, upload_mission
-        from mavmission.protocol import Timing
+        from mavmission.mavlink.connection import connect
+        from mavmission.mavlink.protocol import Timing
+        from mavmission.mavlink.transfers import upload_mission
 
         t0 = time.perf_counter()
         with connect(

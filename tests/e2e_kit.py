@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from mavmission.items import MissionItem
+from mavmission.mission.items import MissionItem
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = ROOT / "missions"

@@ -1,8 +1,8 @@
 """A tiny pymavlink ground station for driving the fake autopilot in tests.
 
-Deliberately independent of ``mavmission.link`` (the real client is tested against the fake,
-so the fake must be tested with something else): raw pymavlink sends and receives, with a
-simple resend-on-silence loop so that it also works through injected loss.
+Deliberately independent of ``mavmission.mavlink.connection`` (the real client is tested
+against the fake, so the fake must be tested with something else): raw pymavlink sends and
+receives, with a simple resend-on-silence loop so that it also works through injected loss.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil
 
-from mavmission.items import MissionItem
+from mavmission.mission.items import MissionItem
 
 GCS_SYSID = 255
 GCS_COMPID = 190

@@ -8,7 +8,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
-from mavmission.items import MissionItem
+from mavmission.mission.items import MissionItem
 from tests.e2e_kit import free_udp_port
 
 

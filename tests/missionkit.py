@@ -7,9 +7,9 @@ import struct
 from dataclasses import replace
 from pathlib import Path
 
-from mavmission.items import Mission
-from mavmission.mapfile import MapSpec, load_map
-from mavmission.mission import build_mission
+from mavmission.mission.build import build_mission
+from mavmission.mission.items import Mission
+from mavmission.world.mapfile import MapSpec, load_map
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = ROOT / "missions"

@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 
 from mavmission.cli import build_parser
-from mavmission.clidoc import reference_markdown
+from mavmission.cli.reference import reference_markdown
 
 ROOT = Path(__file__).resolve().parent.parent
 CLI_DOC = ROOT / "docs" / "cli.md"

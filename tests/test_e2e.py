@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from mavmission.fakeautopilot import spawn_fake_autopilot
+from mavmission.mavlink.fake import spawn_fake_autopilot
 from tests.e2e_kit import (
     CMD_TAKEOFF,
     DEMO,

@@ -15,9 +15,9 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from mavmission.errors import ConnectionStringError, InputError, MissionFileError
-from mavmission.fakeautopilot import FakeAutopilot, load_signing_key, read_store
-from mavmission.faults import FaultSpec
-from mavmission.items import MissionType
+from mavmission.mavlink.fake import FakeAutopilot, load_signing_key, read_store
+from mavmission.mavlink.faults import FaultSpec
+from mavmission.mission.items import MissionType
 from tests.mavgcs import Gcs, same, waypoint
 
 TIMEOUT_S = 60.0

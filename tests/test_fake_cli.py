@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from mavmission.fakeautopilot import spawn_fake_autopilot
+from mavmission.mavlink.fake import spawn_fake_autopilot
 from tests.mavgcs import Gcs, same, waypoint
 
 
@@ -83,6 +83,6 @@ def test_spawned_fake_takes_an_upload_and_stores_json(tmp_path: Path) -> None:
         assert proc.process.wait(10) == 0
     data = json.loads(store.read_text())
     assert data["flavour"] == "ardupilot" and len(data["mission"]) == 6
-    from mavmission.fakeautopilot import read_store
+    from mavmission.mavlink.fake import read_store
 
     assert same(read_store(store)[0], items)

@@ -12,8 +12,8 @@ from typing import Any
 
 import pytest
 
-from mavmission.fakeautopilot import FakeAutopilot
-from mavmission.items import MissionItem, MissionType
+from mavmission.mavlink.fake import FakeAutopilot
+from mavmission.mission.items import MissionItem, MissionType
 from tests.mavgcs import same, waypoint
 from tests.mavsdk_kit import from_sdk
 

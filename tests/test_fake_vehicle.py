@@ -9,14 +9,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink2
 
-from mavmission.items import MissionItem, MissionType
-from mavmission.vehicle import (
+from mavmission.mavlink.vehicle import (
     MISSION_RESULTS,
     Vehicle,
     VehicleConfig,
     item_from_message,
     mission_result_code,
 )
+from mavmission.mission.items import MissionItem, MissionType
 from tests.mavgcs import same, waypoint
 
 GCS = (255, 190)

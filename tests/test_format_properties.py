@@ -12,9 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mavmission.errors import MissionFileError
-from mavmission.items import Mission, MissionItem
-from mavmission.qgcplan import from_plan, to_plan
-from mavmission.wpl import from_wpl, to_wpl
+from mavmission.files.qgcplan import from_plan, to_plan
+from mavmission.files.wpl import from_wpl, to_wpl
+from mavmission.mission.items import Mission, MissionItem
 from tests.missionkit import mission_for
 
 params = st.floats(allow_nan=True, allow_infinity=False, width=32)

@@ -14,10 +14,10 @@ import pytest
 
 from mavmission.cli import main
 from mavmission.errors import MissionFileError
-from mavmission.items import Mission, MissionItem
-from mavmission.missionfile import export_files, read_mission_file, write_mission_file
-from mavmission.qgcplan import from_plan, to_plan
-from mavmission.wpl import from_wpl, to_wpl
+from mavmission.files.missionfile import export_files, read_mission_file, write_mission_file
+from mavmission.files.qgcplan import from_plan, to_plan
+from mavmission.files.wpl import from_wpl, to_wpl
+from mavmission.mission.items import Mission, MissionItem
 from tests.missionkit import PATHS, mission_for, spec_for
 
 DEMO_AP = mission_for("ardupilot-orchard", "ardupilot", fence=True)

@@ -16,10 +16,10 @@ from hypothesis import strategies as st
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink2
 
-from mavmission.frames import SingleFrameParser, encode, item_int_payload
-from mavmission.items import MissionItem
-from mavmission.link import REPLY_SPIN_S, Connection
-from mavmission.protocol import Ack, Count, Item, Request, UploadOp
+from mavmission.mavlink.connection import REPLY_SPIN_S, Connection
+from mavmission.mavlink.frames import SingleFrameParser, encode, item_int_payload
+from mavmission.mavlink.protocol import Ack, Count, Item, Request, UploadOp
+from mavmission.mission.items import MissionItem
 
 REQUEST_INT = mavlink2.MAVLink_mission_request_int_message
 REQUEST = mavlink2.MAVLink_mission_request_message

@@ -8,14 +8,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mavmission.geodesy import (
+from mavmission.mission.geodesy import (
     deg_to_e7,
     e7_to_deg,
     enu_to_geodetic,
     enu_to_geodetic_many,
     geodetic_to_enu,
 )
-from mavmission.mapfile import Origin
+from mavmission.world.mapfile import Origin
 
 WGS84_A = 6378137.0
 

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from mavmission.geometry import check_path
-from mavmission.qgcplan import from_plan, to_plan
-from mavmission.wpl import from_wpl, to_wpl
+from mavmission.files.qgcplan import from_plan, to_plan
+from mavmission.files.wpl import from_wpl, to_wpl
+from mavmission.planning.geometry import check_path
 from tests.missionkit import FIRMWARES, GOLDEN, MAPS, PATHS, mission_for, spec_for
 
 CASES = [(m, fw, fence) for m in MAPS for fw in FIRMWARES for fence in (True, False)]

@@ -9,12 +9,12 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from mavmission import optimal
-from mavmission.geometry import check_path, path_cost
-from mavmission.lanes import disc_lines, fan_lines, lane_search
-from mavmission.optimal import plan_optimal
-from mavmission.problem import Problem
-from mavmission.spatial import Obstacles
+from mavmission.planning import optimal
+from mavmission.planning.geometry import check_path, path_cost
+from mavmission.planning.lanes import disc_lines, fan_lines, lane_search
+from mavmission.planning.optimal import plan_optimal
+from mavmission.planning.problem import Problem
+from mavmission.planning.spatial import Obstacles
 
 
 def field(seed: int, n: int, rmin: float = 1.0, rmax: float = 6.0) -> Problem:

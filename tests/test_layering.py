@@ -1,6 +1,8 @@
-"""Each stage knows only its neighbour's data: the import rules, checked on the source.
+"""Each stage knows only its neighbour's data: one import rule per subpackage, on the source.
 
-Walks every import in a module, lazy ones inside functions included.
+The data flows one way: world -> planning -> mission -> files | mavlink, with the job
+(``pipeline``) and the CLI on top. Walks every import in a module, lazy ones inside
+functions included (``docs/architecture.md`` draws the picture).
 """
 
 from __future__ import annotations
@@ -12,39 +14,39 @@ import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "mavmission"
 
-WIRE = {"pymavlink", "mavsdk", "socket", "serial", "selectors"}
-MAVLINK_SIDE = {
-    "mavmission.link",
-    "mavmission.protocol",
-    "mavmission.fakeautopilot",
-    "mavmission.vehicle",
-    "mavmission.mission",
-    "mavmission.items",
-    "mavmission.qgcplan",
-    "mavmission.wpl",
-    "mavmission.geodesy",
-    "mavmission.missionfile",
-    "mavmission.mavlink_enums",
+SOCKETS = {"socket", "selectors", "serial", "asyncio"}
+WIRE = SOCKETS | {"pymavlink", "mavsdk"}
+STAGES = ("world", "planning", "mission", "files", "mavlink", "cli")
+SHARED = {"mavmission.errors", "mavmission.atomic"}
+
+
+def own(*stages: str) -> set[str]:
+    return {f"mavmission.{s}" for s in stages}
+
+
+#: What each subpackage may import from mavmission besides itself and SHARED, and which
+#: outside packages it must not import.
+RULES: dict[str, tuple[set[str], set[str]]] = {
+    "world": (set(), WIRE | {"pymap3d", "matplotlib", "rich"}),
+    # The planner knows nothing of MAVLink, geodesy or mission files.
+    "planning": (own("world"), WIRE | {"pymap3d", "matplotlib", "rich"}),
+    "mission": (own("world", "planning"), WIRE | {"matplotlib", "rich"}),
+    # Exporters turn data into text and back: no sockets, no planner (only its data types).
+    "files": (own("world", "mission") | {"mavmission.planning.problem"}, WIRE | {"rich"}),
+    "mavlink": (own("mission"), {"mavsdk", "matplotlib", "rich"}),
+    "cli": (own(*STAGES) | {"mavmission", "mavmission.pipeline"}, {"mavsdk"}),
 }
-PLANNING = ["geometry", "problem", "planner", "optimal", "seed", "lowerbound", "spatial", "plot"]
-
-RULES: dict[str, set[str]] = {
-    # The planner knows nothing of MAVLink, geodesy or files of missions.
-    **{m: WIRE | MAVLINK_SIDE | {"pymap3d"} for m in PLANNING},
-    # Geodesy is pure functions over pymap3d.
-    "geodesy": WIRE | {"mavmission.planner", "mavmission.link", "mavmission.items"},
-    # Exporters turn data into text and back: no sockets, no planner.
-    **{m: WIRE | {"mavmission.planner", "mavmission.link"} for m in ("qgcplan", "wpl", "geojson")},
-    "mission": WIRE | {"mavmission.planner", "mavmission.link"},
-    # The protocol state machines are separate from the transport.
-    "protocol": WIRE | {"mavmission.link"},
-    "items": WIRE | {"mavmission.planner", "numpy"},
-    "errors": {"mavmission", "numpy", "pymavlink"},
-}
+#: The sans-IO state machines and the frame codec touch no socket; the ground-station side
+#: not even pymavlink (the vehicle builds pymavlink messages, the codec uses its CRC).
+SANS_IO = {"protocol": WIRE, "frames": SOCKETS, "vehicle": SOCKETS}
 
 
-def imports_of(module: str) -> set[str]:
-    tree = ast.parse((PKG / f"{module}.py").read_text())
+def modules_of(stage: str) -> list[Path]:
+    return sorted((PKG / stage).glob("*.py"))
+
+
+def imports_of(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
     found: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -54,20 +56,75 @@ def imports_of(module: str) -> set[str]:
     return found
 
 
-def violates(name: str, banned: set[str]) -> bool:
-    return any(name == b or name.startswith(b + ".") for b in banned)
+def under(name: str, prefixes: set[str]) -> bool:
+    return any(name == p or name.startswith(p + ".") for p in prefixes)
 
 
-@pytest.mark.parametrize("module", sorted(RULES))
-def test_import_rules(module: str) -> None:
-    bad = sorted(n for n in imports_of(module) if violates(n, RULES[module]))
-    assert not bad, f"mavmission/{module}.py must not import {bad}"
+def test_every_module_lives_in_a_stage() -> None:
+    top = {p.stem for p in PKG.glob("*.py")}
+    assert top == {"__init__", "__main__", "errors", "atomic", "pipeline"}
+    assert {p.name for p in PKG.iterdir() if p.is_dir() and p.name != "__pycache__"} == set(STAGES)
 
 
-def test_only_link_and_the_fake_open_sockets() -> None:
+@pytest.mark.parametrize("stage", STAGES)
+def test_import_rules(stage: str) -> None:
+    allowed, banned = RULES[stage]
+    allowed = allowed | own(stage) | SHARED
+    for path in modules_of(stage):
+        names = imports_of(path)
+        ours = sorted(n for n in names if under(n, {"mavmission"}) and not under(n, allowed))
+        theirs = sorted(n for n in names if under(n, banned))
+        assert not ours, f"mavmission/{stage}/{path.name} must not import {ours}"
+        assert not theirs, f"mavmission/{stage}/{path.name} must not import {theirs}"
+
+
+@pytest.mark.parametrize("module", sorted(SANS_IO))
+def test_sans_io(module: str) -> None:
+    path = PKG / "mavlink" / f"{module}.py"
+    bad = sorted(n for n in imports_of(path) if under(n, SANS_IO[module]))
+    assert not bad, f"mavmission/mavlink/{module}.py must stay sans-IO, imports {bad}"
+
+
+def test_only_the_transport_and_the_fake_open_sockets() -> None:
     users = {
-        p.stem
-        for p in PKG.glob("*.py")
-        if any(violates(n, {"socket", "selectors"}) for n in imports_of(p.stem))
+        str(p.relative_to(PKG))
+        for p in PKG.rglob("*.py")
+        if any(under(n, SOCKETS) for n in imports_of(p))
     }
-    assert users <= {"link", "fakeautopilot", "faults"}
+    assert users <= {"mavlink/connection.py", "mavlink/fake.py", "mavlink/faults.py"}
+
+
+def test_shared_modules_import_no_stage() -> None:
+    for name in ("errors", "atomic"):
+        bad = sorted(n for n in imports_of(PKG / f"{name}.py") if under(n, own(*STAGES)))
+        assert not bad, f"mavmission/{name}.py must not import {bad}"
+
+
+def test_the_job_does_not_import_the_cli() -> None:
+    bad = sorted(n for n in imports_of(PKG / "pipeline.py") if under(n, own("cli")))
+    assert not bad
+
+
+def _prints(path: Path) -> bool:
+    for node in ast.walk(ast.parse(path.read_text())):
+        calls_print = (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and node.func.id in ("print", "input")
+        )
+        uses_std = (
+            isinstance(node, ast.Attribute)
+            and node.attr in ("stdout", "stderr")
+            and isinstance(node.value, ast.Name)
+            and node.value.id == "sys"
+        )
+        if calls_print or uses_std:
+            return True
+    return False
+
+
+def test_only_the_cli_prints() -> None:
+    printing = sorted(
+        str(p.relative_to(PKG)) for p in PKG.rglob("*.py") if p.parent.name != "cli" and _prints(p)
+    )
+    assert not printing, f"only mavmission/cli prints; these do too: {printing}"

@@ -12,8 +12,11 @@ import pytest
 
 from mavmission.cli import main
 from mavmission.errors import ConnectionStringError, HeartbeatTimeout, InputError
-from mavmission.items import MissionItem
-from mavmission.link import compare_lists, connect, load_signing_key, parse_url
+from mavmission.mavlink.connection import connect
+from mavmission.mavlink.signing import load_signing_key
+from mavmission.mavlink.transfers import compare_lists
+from mavmission.mavlink.url import parse_url
+from mavmission.mission.items import MissionItem
 
 
 @pytest.mark.parametrize(

@@ -17,11 +17,12 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from mavmission.cli import main
 from mavmission.errors import LinkError, MissionRejected, TransferTimeout, VerificationError
-from mavmission.fakeautopilot import FakeAutopilot
-from mavmission.items import Mission, MissionItem, MissionType
-from mavmission.link import connect, upload_mission
-from mavmission.missionfile import read_mission_file, write_mission_file
-from mavmission.protocol import ProtocolError, Timing
+from mavmission.files.missionfile import read_mission_file, write_mission_file
+from mavmission.mavlink.connection import connect
+from mavmission.mavlink.fake import FakeAutopilot
+from mavmission.mavlink.protocol import ProtocolError, Timing
+from mavmission.mavlink.transfers import upload_mission
+from mavmission.mission.items import Mission, MissionItem, MissionType
 from tests.e2e_kit import free_udp_port
 
 TIMEOUT_S = 120.0
@@ -220,7 +221,7 @@ def test_signed_vehicle_and_unsigned_client_error_suggests_the_key() -> None:
 def test_signed_vehicle_and_signed_client_upload(tmp_path: Path) -> None:
     key_file = tmp_path / "key"
     key_file.write_text("my shared passphrase\n")
-    from mavmission.link import load_signing_key
+    from mavmission.mavlink.signing import load_signing_key
 
     key = load_signing_key(key_file)
     with (

@@ -11,8 +11,9 @@ from collections.abc import Iterator
 
 import pytest
 
-from mavmission.items import Mission, MissionItem
-from mavmission.link import connect, download_mission, upload_mission
+from mavmission.mavlink.connection import connect
+from mavmission.mavlink.transfers import download_mission, upload_mission
+from mavmission.mission.items import Mission, MissionItem
 from tests.mavsdk_kit import MavsdkServer, from_sdk, mission_raw_server
 
 mavsdk = pytest.importorskip("mavsdk")
@@ -83,7 +84,7 @@ def test_upload_reports_progress_to_the_callback(mavsdk_server: MavsdkServer) ->
 def test_upload_to_mavsdk_server_through_10pct_loss_completes(mavsdk_server: MavsdkServer) -> None:
     """MAVSDK's server restarts its re-request timer on every item it receives; our quiet
     waits let it ask again (its own client fails this at 10 % loss, PROTOCOL/issue 5)."""
-    from mavmission.faults import FaultSpec, UdpRelay
+    from mavmission.mavlink.faults import FaultSpec, UdpRelay
 
     sent = waypoints(200)
     with (

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from mavmission import mapfile
 from mavmission.errors import MapError
-from mavmission.mapfile import load_map, parse_map
+from mavmission.world import mapfile
+from mavmission.world.mapfile import load_map, parse_map
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = sorted((ROOT / "missions").glob("*.yaml"))

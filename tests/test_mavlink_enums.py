@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from pymavlink import mavutil
 
-from mavmission.mavlink_enums import (
+from mavmission.mission.mavlink_enums import (
     MavAutopilot,
     MavCmd,
     MavFrame,

@@ -9,11 +9,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mavmission.geodesy import e7_to_deg, geodetic_to_enu
-from mavmission.items import MissionType
-from mavmission.mapfile import MissionOptions, parse_map
-from mavmission.mavlink_enums import MavCmd, MavFrame
-from mavmission.mission import FENCE_CAPACITY, build_mission, retarget
+from mavmission.mission.build import FENCE_CAPACITY, build_mission, retarget
+from mavmission.mission.geodesy import e7_to_deg, geodetic_to_enu
+from mavmission.mission.items import MissionType
+from mavmission.mission.mavlink_enums import MavCmd, MavFrame
+from mavmission.world.mapfile import MissionOptions, parse_map
 from tests.missionkit import PATHS, mission_for, spec_for
 
 MAP = """
@@ -214,8 +214,8 @@ def test_waypoints_land_on_the_path_vertices(
 
 
 def test_mission_across_the_antimeridian_round_trips() -> None:
-    from mavmission.qgcplan import from_plan, to_plan
-    from mavmission.wpl import from_wpl, to_wpl
+    from mavmission.files.qgcplan import from_plan, to_plan
+    from mavmission.files.wpl import from_wpl, to_wpl
 
     text = (
         MAP.replace("FW", "ardupilot").replace("END", "land").replace("lon: 18.4", "lon: 179.9995")

@@ -10,12 +10,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mavmission.chords import chord_search
-from mavmission.geometry import check_path, path_cost
-from mavmission.lowerbound import enclosure_2d, enclosure_3d, length_bound_2d, min_turns_2d
-from mavmission.optimal import plan_optimal, turn_angles_deg
-from mavmission.problem import PlanStatus, Problem
-from mavmission.spatial import Obstacles
+from mavmission.planning.chords import chord_search
+from mavmission.planning.geometry import check_path, path_cost
+from mavmission.planning.lowerbound import enclosure_2d, enclosure_3d, length_bound_2d, min_turns_2d
+from mavmission.planning.optimal import plan_optimal, turn_angles_deg
+from mavmission.planning.problem import PlanStatus, Problem
+from mavmission.planning.spatial import Obstacles
 
 
 def make(

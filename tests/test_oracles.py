@@ -22,11 +22,11 @@ from typing import Any
 
 import pytest
 
-from mavmission.geodesy import deg_to_e7
-from mavmission.items import MissionItem
-from mavmission.mavlink_enums import GLOBAL_FRAMES, wire_frame
-from mavmission.qgcplan import to_plan
-from mavmission.wpl import to_wpl
+from mavmission.files.qgcplan import to_plan
+from mavmission.files.wpl import to_wpl
+from mavmission.mission.geodesy import deg_to_e7
+from mavmission.mission.items import MissionItem
+from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, wire_frame
 from tests.missionkit import FIRMWARES, f32, mission_for
 
 mavsdk = pytest.importorskip("mavsdk")

@@ -13,8 +13,8 @@ import pytest
 
 from mavmission.cli import main
 from mavmission.errors import InputError
-from mavmission.planner import plan
-from mavmission.problem import PlanResult, PlanStatus, Problem
+from mavmission.planning.dispatch import plan
+from mavmission.planning.problem import PlanResult, PlanStatus, Problem
 
 HEADER = """version: 1
 origin: {lat: 47.397742, lon: 8.545594, alt: 488.0}
@@ -74,7 +74,7 @@ def test_seed_dispatch_gives_a_checked_thesis_path() -> None:
 
 
 def test_invalid_path_is_never_returned() -> None:
-    from mavmission.planner import _verified
+    from mavmission.planning.dispatch import _verified
 
     prob = problem_one_disc()
     bad = PlanResult(

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from mavmission.errors import InputError
-from mavmission.plot import plot_plan, plot_title
-from mavmission.problem import PlanResult, PlanStatus, Problem
+from mavmission.files.plot import plot_plan, plot_title
+from mavmission.planning.problem import PlanResult, PlanStatus, Problem
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -151,7 +151,7 @@ def test_svg_output_is_reproducible(tmp_path: Path) -> None:
 
 
 def test_plots_a_seed_result_without_bounds(tmp_path: Path) -> None:
-    from mavmission.seed import plan_seed
+    from mavmission.planning.seed import plan_seed
 
     problem = Problem(
         start=(0.0, 0.0),

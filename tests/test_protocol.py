@@ -8,8 +8,7 @@ from __future__ import annotations
 import pytest
 
 from mavmission.errors import InputError, MissionRejected, TransferTimeout
-from mavmission.items import MissionItem, MissionType
-from mavmission.protocol import (
+from mavmission.mavlink.protocol import (
     ALL_TYPES,
     Ack,
     ClearAll,
@@ -27,6 +26,7 @@ from mavmission.protocol import (
     Timing,
     UploadOp,
 )
+from mavmission.mission.items import MissionItem, MissionType
 
 
 class FakeClock:

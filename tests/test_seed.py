@@ -9,9 +9,9 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mavmission.geometry import check_path, path_cost, path_length
-from mavmission.problem import PlanResult, PlanStatus, Problem
-from mavmission.seed import direction_set, plan_seed, walk_rays
+from mavmission.planning.geometry import check_path, path_cost, path_length
+from mavmission.planning.problem import PlanResult, PlanStatus, Problem
+from mavmission.planning.seed import direction_set, plan_seed, walk_rays
 
 
 def make(

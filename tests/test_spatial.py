@@ -8,8 +8,8 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mavmission.problem import Problem
-from mavmission.spatial import Obstacles
+from mavmission.planning.problem import Problem
+from mavmission.planning.spatial import Obstacles
 
 
 def brute_free(q: np.ndarray, d: np.ndarray, c: np.ndarray, r: np.ndarray) -> float:

@@ -1,7 +1,7 @@
 """Planner dispatch: one entry point for every algorithm, and the last line of defence.
 
 Whatever an algorithm returns, :func:`plan` re-checks the path with the independent checker
-(:func:`mavmission.geometry.check_path`) and the heading-change limit; an invalid path is
+(:func:`mavmission.planning.geometry.check_path`) and the heading-change limit; an invalid path is
 never handed on, it becomes a "no path" result that says why.
 """
 
@@ -12,8 +12,8 @@ import math
 import time
 
 from mavmission.errors import InputError
-from mavmission.geometry import check_path
-from mavmission.problem import PlanResult, PlanStatus, Problem
+from mavmission.planning.geometry import check_path
+from mavmission.planning.problem import PlanResult, PlanStatus, Problem
 
 __all__ = ["ALGORITHMS", "plan"]
 
@@ -24,11 +24,11 @@ def plan(problem: Problem, algorithm: str = "optimal") -> PlanResult:
     """Plan a path for ``problem`` with ``algorithm`` ("optimal" or "seed")."""
     t0 = time.monotonic()
     if algorithm == "optimal":
-        from mavmission.optimal import plan_optimal
+        from mavmission.planning.optimal import plan_optimal
 
         result = plan_optimal(problem)
     elif algorithm == "seed":
-        from mavmission.seed import plan_seed
+        from mavmission.planning.seed import plan_seed
 
         result = plan_seed(problem)
     else:
@@ -52,7 +52,7 @@ def _verified(problem: Problem, result: PlanResult, elapsed: float) -> PlanResul
     if not check.ok:
         problems.append(check.reason)
     if problem.max_turn_deg is not None:
-        from mavmission.optimal import turn_angles_deg
+        from mavmission.planning.optimal import turn_angles_deg
 
         worst = max(turn_angles_deg(wps), default=0.0)
         if worst > problem.max_turn_deg + 1e-6:

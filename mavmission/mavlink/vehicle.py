@@ -2,7 +2,7 @@
 
 No sockets and no clock: :meth:`Vehicle.handle` takes one decoded message and the current
 time and returns the messages to send; :meth:`Vehicle.tick` fires the vehicle's own
-re-request and give-up timers. The transport (:mod:`mavmission.fakeautopilot`) owns the
+re-request and give-up timers. The transport (:mod:`mavmission.mavlink.fake`) owns the
 socket, the fault injection and the heartbeat schedule. Keeping the protocol here lets tests
 drive it message by message with a fake clock.
 
@@ -23,7 +23,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from mavmission.items import MissionItem, MissionType
+from mavmission.mission.items import MissionItem, MissionType
 
 __all__ = [
     "DUPLICATE_MODES",

@@ -52,7 +52,7 @@ def _add_validate(sub: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from mavmission.mapfile import load_map
+    from mavmission.world.mapfile import load_map
 
     status = EXIT_OK
     for path in args.maps:
@@ -113,7 +113,12 @@ def _add_convert(sub: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _cmd_convert(args: argparse.Namespace) -> int:
-    from mavmission.missionfile import lost_in, read_mission_file, render_mission, write_output
+    from mavmission.files.missionfile import (
+        lost_in,
+        read_mission_file,
+        render_mission,
+        write_output,
+    )
 
     mission = read_mission_file(args.input, firmware=args.firmware)
     text = render_mission(args.output, mission)
@@ -146,8 +151,8 @@ def _add_show(sub: argparse._SubParsersAction[_Parser]) -> None:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from mavmission.missionfile import read_mission_file
-    from mavmission.showtable import print_mission
+    from mavmission.cli.tables import print_mission
+    from mavmission.files.missionfile import read_mission_file
 
     mission = read_mission_file(args.file, firmware=args.firmware)
     print_mission(mission, title=args.file)
@@ -224,9 +229,9 @@ def _add_clear(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _link_setup(args: argparse.Namespace) -> tuple[Any, Any]:
     """Validate URL, key and timeout before any socket opens (bad input exits 2)."""
     from mavmission.errors import InputError
-    from mavmission.link import parse_url
-    from mavmission.protocol import Timing
-    from mavmission.signing import load_signing_key
+    from mavmission.mavlink.protocol import Timing
+    from mavmission.mavlink.signing import load_signing_key
+    from mavmission.mavlink.url import parse_url
 
     parse_url(args.url)
     if not args.timeout > 0:
@@ -241,7 +246,7 @@ def _link_setup(args: argparse.Namespace) -> tuple[Any, Any]:
 
 def _connect(args: argparse.Namespace, key: bytes | None) -> Any:
     """Open ``args.url`` with the shared link options (heartbeat wait, target ids)."""
-    from mavmission.link import connect
+    from mavmission.mavlink.connection import connect
 
     return connect(
         args.url,
@@ -290,9 +295,9 @@ class _ProgressView:
 
 
 def _cmd_upload(args: argparse.Namespace) -> int:
-    from mavmission.link import upload_mission
-    from mavmission.missionfile import read_mission_file
-    from mavmission.protocol import type_name
+    from mavmission.files.missionfile import read_mission_file
+    from mavmission.mavlink.protocol import type_name
+    from mavmission.mavlink.transfers import upload_mission
 
     mission = read_mission_file(args.file)  # bad files fail before any socket opens
     key, timing = _link_setup(args)
@@ -325,8 +330,8 @@ def _cmd_upload(args: argparse.Namespace) -> int:
 
 
 def _cmd_download(args: argparse.Namespace) -> int:
-    from mavmission.link import download_mission
-    from mavmission.missionfile import file_kind, lost_in, write_mission_file
+    from mavmission.files.missionfile import file_kind, lost_in, write_mission_file
+    from mavmission.mavlink.transfers import download_mission
 
     file_kind(args.output)  # an unknown suffix fails before any socket opens
     key, timing = _link_setup(args)
@@ -347,7 +352,7 @@ def _cmd_download(args: argparse.Namespace) -> int:
 
 
 def _cmd_clear(args: argparse.Namespace) -> int:
-    from mavmission.link import clear_mission
+    from mavmission.mavlink.transfers import clear_mission
 
     key, timing = _link_setup(args)
     with _connect(args, key) as conn:
@@ -433,8 +438,8 @@ def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
     import signal
 
     from mavmission.errors import InputError
-    from mavmission.fakeautopilot import FakeAutopilot, load_signing_key, parse_fake_url
-    from mavmission.vehicle import mission_result_code
+    from mavmission.mavlink.fake import FakeAutopilot, load_signing_key, parse_fake_url
+    from mavmission.mavlink.vehicle import mission_result_code
 
     parse_fake_url(args.url)
     for name in ("loss", "dup", "reorder"):
@@ -587,8 +592,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     import json
 
     from mavmission.errors import NoPathError
-    from mavmission.mapfile import load_map
     from mavmission.pipeline import run_job
+    from mavmission.world.mapfile import load_map
 
     options = _job_options(args)
     spec = load_map(args.map)
@@ -612,7 +617,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _print_job(source: str, report: Any, *, dry_run: bool) -> None:
-    from mavmission.protocol import type_name
+    from mavmission.mavlink.protocol import type_name
 
     r = report.result
     gap = f"gap {r.gap:.3f}" if r.lower_bound > 0 else "no bound"
@@ -679,7 +684,7 @@ def _demo_map(explicit: str | None) -> str:
 
     if explicit is not None:
         return explicit
-    here = Path(__file__).resolve().parent.parent / "missions" / "demo.yaml"
+    here = Path(__file__).resolve().parents[2] / "missions" / "demo.yaml"
     for candidate in (Path("missions") / "demo.yaml", here):
         if candidate.is_file():
             return str(candidate)
@@ -689,12 +694,13 @@ def _demo_map(explicit: str | None) -> str:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from mavmission.cli.tables import print_mission
     from mavmission.errors import InputError
-    from mavmission.fakeautopilot import spawn_fake_autopilot
-    from mavmission.link import connect, download_mission
-    from mavmission.mapfile import load_map
+    from mavmission.mavlink.connection import connect
+    from mavmission.mavlink.fake import spawn_fake_autopilot
+    from mavmission.mavlink.transfers import download_mission
     from mavmission.pipeline import JobOptions, run_job
-    from mavmission.showtable import print_mission
+    from mavmission.world.mapfile import load_map
 
     if not 0.0 <= args.loss < 1.0:
         raise InputError(f"--loss must be in [0, 1) (got {args.loss})")

@@ -1,7 +1,7 @@
 """Read and write mission files by suffix, and export a planned mission to several files.
 
-``.plan`` is QGroundControl JSON (:mod:`mavmission.qgcplan`); ``.waypoints``, ``.wpl`` and
-``.txt`` are ``QGC WPL 110`` (:mod:`mavmission.wpl`), the suffixes QGroundControl and
+``.plan`` is QGroundControl JSON (:mod:`mavmission.files.qgcplan`); ``.waypoints``, ``.wpl`` and
+``.txt`` are ``QGC WPL 110`` (:mod:`mavmission.files.wpl`), the suffixes QGroundControl and
 Mission Planner use. Every output goes through :func:`mavmission.atomic.write_text_atomic`,
 and every output of one call is rendered before the first is written, so bad input never
 leaves a file half-written or a set of files half-updated.
@@ -15,8 +15,8 @@ from pathlib import Path
 
 from mavmission.atomic import write_text_atomic
 from mavmission.errors import MissionFileError
-from mavmission.items import Mission
-from mavmission.mapfile import FIRMWARES, MapSpec
+from mavmission.mission.items import Mission
+from mavmission.world.mapfile import FIRMWARES, MapSpec
 
 __all__ = [
     "MAX_MISSION_BYTES",
@@ -84,10 +84,10 @@ def read_mission_file(path: str | os.PathLike[str], *, firmware: str | None = No
             f"{source}: not UTF-8 text (bad byte at offset {exc.start})"
         ) from None
     if kind == "plan":
-        from mavmission.qgcplan import from_plan
+        from mavmission.files.qgcplan import from_plan
 
         return from_plan(text, source, firmware=firmware)
-    from mavmission.wpl import from_wpl
+    from mavmission.files.wpl import from_wpl
 
     return from_wpl(text, source, firmware=firmware or "ardupilot")
 
@@ -95,10 +95,10 @@ def read_mission_file(path: str | os.PathLike[str], *, firmware: str | None = No
 def render_mission(path: str | os.PathLike[str], mission: Mission) -> str:
     """The text :func:`write_mission_file` would write to ``path``."""
     if file_kind(path) == "plan":
-        from mavmission.qgcplan import to_plan
+        from mavmission.files.qgcplan import to_plan
 
         return to_plan(mission)
-    from mavmission.wpl import to_wpl
+    from mavmission.files.wpl import to_wpl
 
     return to_wpl(mission)
 
@@ -143,9 +143,9 @@ def export_files(
 
     The .plan and WPL outputs are written in their own format whatever their suffix.
     """
-    from mavmission.geojson import to_geojson
-    from mavmission.qgcplan import to_plan
-    from mavmission.wpl import to_wpl
+    from mavmission.files.geojson import to_geojson
+    from mavmission.files.qgcplan import to_plan
+    from mavmission.files.wpl import to_wpl
 
     outputs: list[tuple[str, str]] = []
     if plan is not None:

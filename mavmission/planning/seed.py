@@ -22,8 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from mavmission.geometry import CHECK_SLACK_M, check_path, path_cost, segments_min_clearance
-from mavmission.problem import PLANNING_MARGIN_M, PlanResult, PlanStatus, Point, Problem
+from mavmission.planning.geometry import (
+    CHECK_SLACK_M,
+    check_path,
+    path_cost,
+    segments_min_clearance,
+)
+from mavmission.planning.problem import PLANNING_MARGIN_M, PlanResult, PlanStatus, Point, Problem
 
 __all__ = ["REFINE_SAMPLES", "direction_set", "plan_seed", "walk_rays"]
 

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from mavmission.spatial import Obstacles
+from mavmission.planning.spatial import Obstacles
 
 Vec = np.ndarray[Any, Any]
 

@@ -1,10 +1,10 @@
 """Sans-IO state machines for the ground-station side of the MAVLink mission protocol.
 
-No sockets and no pymavlink here: the transport (``mavmission.link``) turns wire messages
-into the small dataclasses below, feeds them to an operation with :meth:`Operation.receive`,
-calls :meth:`Operation.poll` when :attr:`Operation.deadline` passes, and sends whatever
-messages those calls return. Time comes from an injected clock, so tests drive every
-timeout with a fake clock and a scripted exchange.
+No sockets and no pymavlink here: the transport (``mavmission.mavlink.connection``) turns wire
+messages into the small dataclasses below, feeds them to an operation with
+:meth:`Operation.receive`, calls :meth:`Operation.poll` when :attr:`Operation.deadline` passes,
+and sends whatever messages those calls return. Time comes from an injected clock, so tests
+drive every timeout with a fake clock and a scripted exchange.
 
 Design (see docs/protocol.md and PROTOCOL.md §2): the vehicle drives an upload. We answer
 each MISSION_REQUEST_INT *and* legacy MISSION_REQUEST with MISSION_ITEM_INT, resend
@@ -30,7 +30,7 @@ from mavmission.errors import (
     ProtocolError,
     TransferTimeout,
 )
-from mavmission.items import MissionItem, MissionType
+from mavmission.mission.items import MissionItem, MissionType
 
 __all__ = [
     "ALL_TYPES",

@@ -32,7 +32,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 from scipy.spatial import cKDTree
 
-from mavmission.problem import Problem
+from mavmission.planning.problem import Problem
 
 __all__ = [
     "LB_SLACK_M",

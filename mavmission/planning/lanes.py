@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from mavmission.spatial import Obstacles, box_exit_distance
+from mavmission.planning.spatial import Obstacles, box_exit_distance
 
 Vec = np.ndarray[Any, Any]
 

@@ -24,10 +24,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from mavmission.geodesy import deg_to_e7, e7_to_deg, enu_to_geodetic, enu_to_geodetic_many
-from mavmission.items import Mission, MissionItem, MissionType
-from mavmission.mapfile import ALTITUDE_FRAMES, MapSpec
-from mavmission.mavlink_enums import GLOBAL_FRAMES, MavCmd, MavFrame
+from mavmission.mission.geodesy import deg_to_e7, e7_to_deg, enu_to_geodetic, enu_to_geodetic_many
+from mavmission.mission.items import Mission, MissionItem, MissionType
+from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, MavCmd, MavFrame
+from mavmission.world.mapfile import ALTITUDE_FRAMES, MapSpec
 
 __all__ = [
     "FENCE_CAPACITY",

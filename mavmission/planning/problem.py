@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from mavmission.geometry import path_cost, path_length
-from mavmission.mapfile import MapSpec
+from mavmission.planning.geometry import path_cost, path_length
+from mavmission.world.mapfile import MapSpec
 
 __all__ = ["PLANNING_MARGIN_M", "PlanResult", "PlanStatus", "Point", "Problem"]
 

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 import pymap3d
 
-from mavmission.mapfile import Origin
+from mavmission.world.mapfile import Origin
 
 __all__ = [
     "E7",

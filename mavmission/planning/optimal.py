@@ -15,9 +15,10 @@
    merge two vertices into the intersection of their outer segments, and move every vertex
    (pattern search) while the adjacent segments stay free; keep the cheapest.
 5. On maps with more than ``CHORD_MAX_N`` obstacles, the lane search
-   (:mod:`mavmission.lanes`) runs between steps 3 and 4: an exact turn-penalised search over
-   the free tangent lines of the contact discs of the exact shortest path and of step 3's
-   best raw path, bounded by that path; step 4 then only runs if it finds nothing cheaper.
+   (:mod:`mavmission.planning.lanes`) runs between steps 3 and 4: an exact turn-penalised
+   search over the free tangent lines of the contact discs of the exact shortest path and of
+   step 3's best raw path, bounded by that path; step 4 then only runs if it finds nothing
+   cheaper.
 
 3D: the same 2D search in several planes through the start-goal line (a sphere cuts a plane
 in a disc, so a planar path that avoids those discs is valid in space), then the local
@@ -34,15 +35,15 @@ from typing import Any
 
 import numpy as np
 
-from mavmission.lowerbound import (
+from mavmission.planning.lowerbound import (
     enclosure_2d,
     enclosure_3d,
     length_bound_2d,
     length_bound_3d,
     min_turns_2d,
 )
-from mavmission.problem import PlanResult, PlanStatus, Point, Problem
-from mavmission.spatial import Obstacles
+from mavmission.planning.problem import PlanResult, PlanStatus, Point, Problem
+from mavmission.planning.spatial import Obstacles
 
 #: Work cap of the lower-bound computation (circle builds x relaxation size).
 LB_WORK = 3_000
@@ -52,8 +53,8 @@ CHORD_POPS = 3_000
 #: Maps up to this many obstacles run the chord search; up to CHORD_FIRST_N it runs alone.
 CHORD_MAX_N = 100
 CHORD_FIRST_N = 30
-#: Larger maps run the lane search (see :mod:`mavmission.lanes`) on the fan search's result:
-#: contact discs it starts from, interior lines it keeps, tangent-fan directions.
+#: Larger maps run the lane search (see :mod:`mavmission.planning.lanes`) on the fan search's
+#: result: contact discs it starts from, interior lines it keeps, tangent-fan directions.
 LANE_DISCS = 40
 LANE_LINES = 1200
 LANE_BINS = 1024
@@ -289,8 +290,8 @@ def _chord_stage(
     deadline: float,
     length_lb: float = 0.0,
 ) -> list[Vec] | None:
-    """Tangent-line A* near the guide paths (see :mod:`mavmission.chords`), then polished."""
-    from mavmission.chords import chord_search, near_guides
+    """Tangent-line A* near the guide paths (:mod:`mavmission.planning.chords`), then polished."""
+    from mavmission.planning.chords import chord_search, near_guides
 
     to_goal = _geodesic_lookup(obs, [goal])
     ids = near_guides(obs, guides, CHORD_DISCS)
@@ -327,7 +328,7 @@ def _lane_stage(
     deadline: float,
 ) -> list[Vec] | None:
     """Exact search over the tangent lines of the guides' contact discs, then polished."""
-    from mavmission.lanes import plan_lanes
+    from mavmission.planning.lanes import plan_lanes
 
     through = _geodesic_lookup(obs, [start, goal])
     band, lines = None, LANE_LINES

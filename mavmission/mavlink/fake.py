@@ -1,8 +1,8 @@
-"""A loopback fake autopilot: the :class:`~mavmission.vehicle.Vehicle` on a real socket.
+"""A loopback fake autopilot: the :class:`~mavmission.mavlink.vehicle.Vehicle` on a real socket.
 
 One background thread owns the socket (``udpin``, ``udpout`` or ``tcpin`` on 127.0.0.1 only),
 sends HEARTBEAT about once a second, passes every decoded packet through a seeded
-:class:`~mavmission.faults.FaultLine` (both directions), feeds the vehicle state machine and
+:class:`~mavmission.mavlink.faults.FaultLine` (both directions), feeds the vehicle state machine and
 sends what it answers to every ground station it has heard. It drops garbage, truncated
 frames, messages for other system ids and, when a signing key is set, unsigned packets.
 It stops by itself after ``timeout_s``.
@@ -42,10 +42,10 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from mavmission.atomic import write_text_atomic
 from mavmission.errors import ConnectionStringError, MissionFileError
-from mavmission.faults import FaultLine, FaultSpec
-from mavmission.items import MissionItem, MissionType
-from mavmission.signing import load_signing_key
-from mavmission.vehicle import Vehicle, VehicleConfig
+from mavmission.mavlink.faults import FaultLine, FaultSpec
+from mavmission.mavlink.signing import load_signing_key
+from mavmission.mavlink.vehicle import Vehicle, VehicleConfig
+from mavmission.mission.items import MissionItem, MissionType
 
 __all__ = [
     "FakeAutopilot",

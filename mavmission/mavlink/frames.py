@@ -74,7 +74,7 @@ def encode(msgid: int, crc_extra: int, payload: bytes, seq: int, sysid: int, com
 
 
 def item_int_payload(item: Any, target_system: int, target_component: int) -> bytes:
-    """MISSION_ITEM_INT's full payload for a :class:`~mavmission.items.MissionItem`."""
+    """MISSION_ITEM_INT's full payload for a :class:`~mavmission.mission.items.MissionItem`."""
     return _ITEM_INT.pack(
         item.param1,
         item.param2,

@@ -18,9 +18,10 @@ from dataclasses import replace
 from typing import Any, NoReturn
 
 from mavmission.errors import MissionFileError
-from mavmission.geodesy import deg_to_e7, e7_to_deg
-from mavmission.items import Mission, MissionItem, MissionType
-from mavmission.mavlink_enums import (
+from mavmission.mission.build import flavour_warnings, planned_home, retarget
+from mavmission.mission.geodesy import deg_to_e7, e7_to_deg
+from mavmission.mission.items import Mission, MissionItem, MissionType
+from mavmission.mission.mavlink_enums import (
     ALTITUDE_COMMANDS,
     GLOBAL_FRAMES,
     MavAutopilot,
@@ -30,7 +31,6 @@ from mavmission.mavlink_enums import (
     file_frame,
     wire_frame,
 )
-from mavmission.mission import flavour_warnings, planned_home, retarget
 
 __all__ = ["from_plan", "to_plan"]
 
@@ -304,7 +304,7 @@ def from_plan(text: str, source: str = "<plan>", *, firmware: str | None = None)
 
     ``firmware`` ("px4"/"ardupilot") is required when the file's firmwareType is neither
     PX4 (12) nor ArduPilot (3); when it differs from the file's, the mission is converted
-    (see :func:`mavmission.mission.retarget`). Raises :class:`MissionFileError`.
+    (see :func:`mavmission.mission.build.retarget`). Raises :class:`MissionFileError`.
     """
     r = _Reader(source)
     if not text.strip():

@@ -7,9 +7,9 @@ import math
 from rich.console import Console
 from rich.table import Table
 
-from mavmission.geodesy import e7_to_deg
-from mavmission.items import Mission, MissionItem
-from mavmission.mavlink_enums import GLOBAL_FRAMES, command_name, frame_name
+from mavmission.mission.geodesy import e7_to_deg
+from mavmission.mission.items import Mission, MissionItem
+from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, command_name, frame_name
 
 __all__ = ["mission_tables", "print_mission"]
 

@@ -1,47 +1,42 @@
-"""The MAVLink transport of the ground-station side: the only client-side pymavlink import.
+"""The MAVLink transport of the ground-station side.
 
-:func:`connect` parses a pymavlink/MAVProxy connection string, opens it, sends a GCS
-HEARTBEAT about once a second and waits for the autopilot's HEARTBEAT. :func:`upload_mission`,
-:func:`download_mission`, :func:`clear_mission` and :func:`set_current` then drive the sans-IO
-operations of :mod:`mavmission.protocol` over it. The library never prints: progress goes to
-an optional callback, vehicle STATUSTEXT into the reports.
+:func:`connect` opens a connection string (:mod:`mavmission.mavlink.url`), sends a GCS
+HEARTBEAT about once a second and waits for the autopilot's HEARTBEAT.
+:meth:`Connection.run` drives one sans-IO operation of :mod:`mavmission.mavlink.protocol`
+over the link; :mod:`mavmission.mavlink.transfers` strings those operations into uploads,
+downloads and verification. The hot messages of an upload or download skip pymavlink's
+generic encoder and decoder (:mod:`mavmission.mavlink.frames`). The library never prints:
+progress goes to an optional callback, vehicle STATUSTEXT into the reports.
 """
 
 from __future__ import annotations
 
 import os
-import re
 import select
 import struct
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager, suppress
-from dataclasses import dataclass, field, replace
 from typing import Any
 
 from mavmission.errors import (
-    ConnectionStringError,
     HeartbeatTimeout,
     InputError,
     LinkError,
     MissionRejected,
     TransferTimeout,
-    VerificationError,
 )
-from mavmission.frames import (
+from mavmission.mavlink.frames import (
     SingleFrameParser,
     encode,
     encode_prepared,
     item_int_payload,
     prepare,
 )
-from mavmission.items import Mission, MissionItem, MissionType
-from mavmission.protocol import (
-    ALL_TYPES,
+from mavmission.mavlink.protocol import (
     Ack,
     ClearAll,
-    ClearOp,
     Count,
     Current,
     DownloadOp,
@@ -52,12 +47,10 @@ from mavmission.protocol import (
     Request,
     RequestList,
     SetCurrent,
-    SetCurrentOp,
-    Timing,
     UploadOp,
-    type_name,
 )
-from mavmission.signing import load_signing_key
+from mavmission.mavlink.url import parse_url
+from mavmission.mission.items import MissionItem
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # MAVLINK20 must be set first
@@ -70,18 +63,9 @@ __all__ = [
     "DEFAULT_SOURCE_COMPONENT",
     "DEFAULT_SOURCE_SYSTEM",
     "Connection",
-    "Endpoint",
-    "ListReport",
     "ProgressCallback",
-    "UploadReport",
-    "clear_mission",
-    "compare_lists",
     "connect",
-    "download_mission",
-    "load_signing_key",
-    "parse_url",
-    "set_current",
-    "upload_mission",
+    "enum_name",
 ]
 
 #: Our system id: not 255, which QGC and MAVProxy use, so both can talk to one vehicle.
@@ -126,7 +110,7 @@ _SLOW = _Slow()
 
 def _fast_classes(mav: Any) -> dict[str, Any]:
     """The hot messages' classes in the connection's own dialect, by name, for those whose
-    layout is the one :mod:`mavmission.frames` is used for; {} on MAVLink 1."""
+    layout is the one :mod:`mavmission.mavlink.frames` is used for; {} on MAVLink 1."""
     dialect = sys.modules[type(mav).__module__]
     if getattr(dialect, "WIRE_PROTOCOL_VERSION", "") != "2.0":
         return {}
@@ -138,135 +122,11 @@ def _fast_classes(mav: Any) -> dict[str, Any]:
     return out
 
 
-# --------------------------------------------------------------------------- URLs
-
-
-@dataclass(frozen=True)
-class Endpoint:
-    """A parsed connection string; ``pymavlink`` is what mavutil gets."""
-
-    url: str
-    kind: str  # udpin, udpout, tcp, tcpin, serial
-    host: str = ""
-    port: int = 0
-    device: str = ""
-    baud: int = 57600
-
-    @property
-    def pymavlink(self) -> str:
-        if self.kind == "serial":
-            return self.device
-        return f"{self.kind}:{self.host}:{self.port}"
-
-    @property
-    def listens(self) -> bool:
-        return self.kind in ("udpin", "tcpin")
-
-
-_SCHEMES = {"udp": "udpin", "udpin": "udpin", "udpout": "udpout", "tcp": "tcp", "tcpin": "tcpin"}
-_USAGE = (
-    "expected udp:HOST:PORT or udpin:HOST:PORT (listen), udpout:HOST:PORT, tcp:HOST:PORT, "
-    "tcpin:HOST:PORT, or a serial DEVICE[,BAUD] such as /dev/ttyACM0,57600"
-)
-
-
-def parse_url(url: str) -> Endpoint:
-    """Parse a pymavlink/MAVProxy connection string; raise ConnectionStringError if bad.
-
-    >>> parse_url("udpin:127.0.0.1:14550").pymavlink
-    'udpin:127.0.0.1:14550'
-    >>> parse_url("/dev/ttyUSB0,921600").baud
-    921600
-    """
-    text = url.strip()
-    if not text:
-        raise ConnectionStringError(f"connection string is empty; {_USAGE}")
-    match = re.fullmatch(r"([A-Za-z]+)://(.*)", text)
-    if match:
-        scheme, rest = match.group(1).lower(), match.group(2)
-        hint = {"udp": "udpin", "udpin": "udpin", "tcp": "tcp", "udpout": "udpout"}.get(scheme)
-        suggestion = f" (did you mean {hint}:{rest}?)" if hint else ""
-        raise ConnectionStringError(
-            f"connection string {url!r}: MAVSDK-style '//' URLs are not accepted{suggestion}; "
-            f"{_USAGE}"
-        )
-    head, sep, rest = text.partition(":")
-    if sep and head.lower() in _SCHEMES:
-        kind = _SCHEMES[head.lower()]
-        host, sep2, port_text = rest.rpartition(":")
-        if not sep2 or not host:
-            raise ConnectionStringError(
-                f"connection string {url!r}: {kind} needs HOST:PORT; {_USAGE}"
-            )
-        if not port_text.isdigit() or not 1 <= int(port_text) <= 65535:
-            raise ConnectionStringError(
-                f"connection string {url!r}: port must be a number 1-65535 (got {port_text!r})"
-            )
-        return Endpoint(url=text, kind=kind, host=host, port=int(port_text))
-    if sep and head.lower() not in ("com",) and not head.startswith("/") and len(head) > 1:
-        raise ConnectionStringError(f"connection string {url!r}: unknown scheme {head!r}; {_USAGE}")
-    device, comma, baud_text = text.partition(",")
-    if not device:
-        raise ConnectionStringError(f"connection string {url!r}: missing serial device; {_USAGE}")
-    baud = 57600
-    if comma:
-        if not baud_text.isdigit() or int(baud_text) <= 0:
-            raise ConnectionStringError(
-                f"connection string {url!r}: baud rate must be a positive number "
-                f"(got {baud_text!r})"
-            )
-        baud = int(baud_text)
-    if not (device.startswith("/") or re.fullmatch(r"(?i)com\d+", device)):
-        raise ConnectionStringError(
-            f"connection string {url!r}: {device!r} is neither a known scheme nor a serial "
-            f"device path; {_USAGE}"
-        )
-    return Endpoint(url=text, kind="serial", device=device, baud=baud)
-
-
-# --------------------------------------------------------------------------- reports
-
-
-@dataclass(frozen=True)
-class ListReport:
-    """How the transfer of one list went."""
-
-    mission_type: int
-    count: int
-    seconds: float
-    resends: int
-    #: The final MISSION_ACK never came; the read-back decided.
-    ack_lost: bool = False
-    verified: bool = False
-    invalid_sequence_acks: int = 0
-    legacy_requests: int = 0
-
-
-@dataclass(frozen=True)
-class UploadReport:
-    """What :func:`upload_mission` did; raised errors mean nothing here is a success."""
-
-    url: str
-    target_system: int
-    target_component: int
-    firmware: str
-    lists: tuple[ListReport, ...]
-    seconds: float
-    statustext: tuple[str, ...] = ()
-
-    @property
-    def items(self) -> int:
-        return sum(r.count for r in self.lists)
-
-
 # --------------------------------------------------------------------------- connection
 
 
-def _f32(value: float) -> float:
-    return float(struct.unpack("<f", struct.pack("<f", value))[0])
-
-
-def _mav_name(enum: str, value: int) -> str:
+def enum_name(enum: str, value: int) -> str:
+    """``value`` with its name in MAVLink enum ``enum``, e.g. ``"16 (MAV_CMD_NAV_WAYPOINT)"``."""
     entry = mavutil.mavlink.enums.get(enum, {}).get(value)
     return f"{value} ({entry.name})" if entry is not None else str(value)
 
@@ -304,7 +164,7 @@ class Connection:
         self._reply_due = 0.0
         self._udpout = self.endpoint.kind == "udpout"
         #: id(item) -> (item, the target system and component it was packed for, its
-        #: MISSION_ITEM_INT body and tail as :func:`mavmission.frames.prepare` makes them).
+        #: MISSION_ITEM_INT body and tail as :func:`mavmission.mavlink.frames.prepare` makes them).
         self._payloads: dict[int, tuple[MissionItem, int, int, bytes, bytes]] = {}
         #: (item, target system, target component, sequence number, frame): see
         #: :meth:`_prepare_item`.
@@ -326,7 +186,7 @@ class Connection:
             self.master.setup_signing(
                 signing_key, sign_outgoing=True, allow_unsigned_callback=self._reject_unsigned
             )
-        # Hand-rolled framing for the hot messages (mavmission.frames); a signed link stays
+        # Hand-rolled framing for the hot messages (mavmission.mavlink.frames); a signed link stays
         # with pymavlink, which signs and checks signatures.
         hooked = self.master.mav.send_callback is not None  # someone watches pymavlink's send
         fast = {} if signing_key is not None or hooked else _fast_classes(self.master.mav)
@@ -527,7 +387,7 @@ class Connection:
         self, parsed: tuple[int, int, int, tuple[Any, ...]] | None
     ) -> Message | _Slow | None:
         """A datagram the fast parser decoded (MISSION_REQUEST(_INT), MISSION_ACK or
-        MISSION_ITEM_INT, see :mod:`mavmission.frames`) as a protocol message, None when it
+        MISSION_ITEM_INT, see :mod:`mavmission.mavlink.frames`) as a protocol message, None when it
         is not for us; ``_SLOW`` when the parser left it to pymavlink (``parsed`` None)."""
         if parsed is None:
             return _SLOW
@@ -919,226 +779,3 @@ def connect(
         yield conn
     finally:
         conn.close()
-
-
-# --------------------------------------------------------------------------- verification
-
-
-def _normalise(item: MissionItem) -> MissionItem:
-    """What survives the wire: float32 params and z; ``current`` is the vehicle's business."""
-    return replace(
-        item,
-        param1=_f32(item.param1),
-        param2=_f32(item.param2),
-        param3=_f32(item.param3),
-        param4=_f32(item.param4),
-        z=_f32(item.z),
-        current=0,
-    )
-
-
-def compare_lists(
-    sent: Sequence[MissionItem],
-    got: Sequence[MissionItem],
-    *,
-    home_at_zero: bool = False,
-    max_lines: int = 12,
-) -> list[str]:
-    """Readable differences between what we sent and what the vehicle holds; [] if equal.
-
-    Allowed differences: float32 rounding of params and z, the ``current`` flag, and on
-    ArduPilot's mission list the content of seq 0 (home, which the vehicle overwrites).
-    """
-    lines: list[str] = []
-    if len(sent) != len(got):
-        lines.append(f"sent {len(sent)} items, the vehicle holds {len(got)}")
-    for index, (a, b) in enumerate(zip(sent, got, strict=False)):
-        if home_at_zero and index == 0:
-            continue
-        diffs = _normalise(a).differences(_normalise(b))
-        if diffs:
-            lines.append(f"seq {index}: " + "; ".join(f"{d} (sent != vehicle)" for d in diffs))
-    if len(lines) > max_lines:
-        lines = [*lines[:max_lines], f"... and {len(lines) - max_lines} more differences"]
-    return lines
-
-
-# --------------------------------------------------------------------------- high level
-
-
-def _lists_of(mission: Mission) -> list[tuple[int, tuple[MissionItem, ...]]]:
-    out: list[tuple[int, tuple[MissionItem, ...]]] = [(MissionType.MISSION, mission.items)]
-    if mission.fence:
-        out.append((MissionType.FENCE, mission.fence))
-    if mission.rally:
-        out.append((MissionType.RALLY, mission.rally))
-    return out
-
-
-def _download_list(
-    conn: Connection,
-    mission_type: int,
-    timing: Timing | None,
-    progress: ProgressCallback | None,
-    phase: str,
-) -> list[MissionItem]:
-    op = DownloadOp(mission_type, timing=timing)
-    conn.run(op, phase=phase, progress=progress)
-    return op.items
-
-
-def _read_back(
-    conn: Connection,
-    op: UploadOp,
-    timing: Timing | None,
-    progress: ProgressCallback | None,
-    phase: str,
-) -> list[MissionItem]:
-    """Download the list just uploaded; after a missing final ACK this decides success.
-
-    A DENIED read-back after ACK_MISSING means the vehicle is still receiving (its last
-    request was lost): go back to answering it, a few times, before giving up.
-    """
-    name = type_name(op.mission_type)
-    for _ in range(_RESUMES):
-        try:
-            return _download_list(conn, op.mission_type, timing, progress, phase)
-        except MissionRejected as exc:
-            if op.state is not OpState.ACK_MISSING or exc.result != "MAV_MISSION_DENIED":
-                raise
-            op.resume()
-            conn.run(op, phase=f"upload {name}", progress=progress, started=True)
-        except LinkError as exc:
-            if op.state is OpState.ACK_MISSING:
-                raise TransferTimeout(
-                    f"upload of the {name} list: all {op.count} items were sent but the "
-                    f"final MISSION_ACK never came, and reading the list back failed "
-                    f"({exc}); the upload is NOT confirmed"
-                ) from exc
-            raise
-    raise TransferTimeout(
-        f"upload of the {name} list: the vehicle neither acknowledged the last item nor "
-        "allowed a read-back; the upload is NOT confirmed"
-    )
-
-
-_RESUMES = 5
-
-
-def upload_mission(
-    conn: Connection,
-    mission: Mission,
-    *,
-    verify: bool = True,
-    timing: Timing | None = None,
-    progress: ProgressCallback | None = None,
-    statustext_window_s: float = 1.0,
-) -> UploadReport:
-    """Upload the mission list (and fence and rally, if any), then verify by read-back.
-
-    The mission list is always sent (an empty one clears the vehicle's); empty fence and
-    rally lists are left alone. When the final ACK is lost the list is downloaded and
-    compared even with ``verify=False``: that read-back alone decides success.
-    """
-    start = time.monotonic()
-    first_text = len(conn.statustext)
-    reports = []
-    home_at_zero = conn.firmware == "ardupilot"
-    for mission_type, items in _lists_of(mission):
-        name = type_name(mission_type)
-        t0 = time.monotonic()
-        op = UploadOp(
-            items,
-            mission_type,
-            timing=timing,
-            command_name=lambda v: _mav_name("MAV_CMD", v),
-            frame_name=lambda v: _mav_name("MAV_FRAME", v),
-        )
-        conn.run(op, phase=f"upload {name}", progress=progress)
-        ack_lost = op.state is OpState.ACK_MISSING
-        verified = False
-        if verify or ack_lost:
-            got = _read_back(conn, op, timing, progress, f"verify {name}")
-            ack_lost = op.state is OpState.ACK_MISSING
-            diff = compare_lists(
-                op.items, got, home_at_zero=home_at_zero and mission_type == MissionType.MISSION
-            )
-            if diff:
-                lead = (
-                    "the final MISSION_ACK never came and the vehicle holds a different list"
-                    if ack_lost
-                    else "the vehicle holds a different list than was uploaded"
-                )
-                raise VerificationError(
-                    f"verification of the {name} list failed: {lead}:\n  " + "\n  ".join(diff)
-                )
-            verified = True
-        reports.append(
-            ListReport(
-                mission_type=mission_type,
-                count=op.count,
-                seconds=time.monotonic() - t0,
-                resends=op.resends,
-                ack_lost=ack_lost,
-                verified=verified,
-                invalid_sequence_acks=op.invalid_sequence_acks,
-                legacy_requests=op.legacy_requests,
-            )
-        )
-    if statustext_window_s > 0:
-        conn.pump(statustext_window_s)
-    return UploadReport(
-        url=conn.url,
-        target_system=conn.target_system,
-        target_component=conn.target_component,
-        firmware=conn.firmware,
-        lists=tuple(reports),
-        seconds=time.monotonic() - start,
-        statustext=tuple(conn.statustext[first_text:]),
-    )
-
-
-@dataclass
-class _Collected:
-    items: dict[int, tuple[MissionItem, ...]] = field(default_factory=dict)
-    warnings: list[str] = field(default_factory=list)
-
-
-def download_mission(
-    conn: Connection,
-    *,
-    types: Sequence[int] = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY),
-    timing: Timing | None = None,
-    progress: ProgressCallback | None = None,
-) -> Mission:
-    """Download the lists in ``types``; the mission list must come, fence/rally may fail."""
-    got = _Collected()
-    for mission_type in types:
-        name = type_name(mission_type)
-        try:
-            got.items[mission_type] = tuple(
-                _download_list(conn, mission_type, timing, progress, f"download {name}")
-            )
-        except LinkError as exc:
-            if mission_type == MissionType.MISSION:
-                raise
-            got.warnings.append(f"the {name} list could not be downloaded: {exc}")
-    return Mission(
-        firmware=conn.firmware,
-        items=got.items.get(MissionType.MISSION, ()),
-        fence=got.items.get(MissionType.FENCE, ()),
-        rally=got.items.get(MissionType.RALLY, ()),
-        warnings=tuple(got.warnings),
-    )
-
-
-def clear_mission(
-    conn: Connection, *, mission_type: int = ALL_TYPES, timing: Timing | None = None
-) -> None:
-    """MISSION_CLEAR_ALL (default: all lists) until the vehicle acknowledges."""
-    conn.run(ClearOp(mission_type, timing=timing), phase="clear")
-
-
-def set_current(conn: Connection, seq: int, *, timing: Timing | None = None) -> None:
-    """Make ``seq`` the current mission item; done when MISSION_CURRENT reports it."""
-    conn.run(SetCurrentOp(seq, timing=timing), phase="set current")

@@ -5,7 +5,7 @@ them without a Python loop over obstacles: single segments use an x-sorted index
 obstacles whose x-extent overlaps the segment are looked at), batches from one point use an
 angular sweep (2D) so that only obstacles whose shadow contains a target are tested.
 Everything is exact (closest-point distance against the planning radius); the independent
-checker in :mod:`mavmission.geometry` has the last word anyway.
+checker in :mod:`mavmission.planning.geometry` has the last word anyway.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from mavmission.problem import PLANNING_MARGIN_M, Problem
+from mavmission.planning.problem import PLANNING_MARGIN_M, Problem
 
 PointLike = Sequence[float] | np.ndarray[Any, Any]
 

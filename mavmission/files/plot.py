@@ -22,7 +22,7 @@ from matplotlib.patches import Rectangle
 
 from mavmission.atomic import write_bytes_atomic
 from mavmission.errors import InputError
-from mavmission.problem import PlanResult, Problem
+from mavmission.planning.problem import PlanResult, Problem
 
 __all__ = ["PLOT_FORMATS", "plot_plan", "plot_title"]
 

@@ -1,0 +1,9 @@
+"""The ``mavmission`` command line: the only part of the package that prints.
+
+Each command imports what its options need when they need it, so that ``validate`` does not
+pay for pymavlink, nor ``plan`` for matplotlib without ``--plot``.
+"""
+
+from mavmission.cli.main import build_parser, main
+
+__all__ = ["build_parser", "main"]
