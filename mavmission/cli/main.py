@@ -62,8 +62,14 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             err(str(exc))
             status = EXIT_INPUT
             continue
+        kinds = ""
+        if spec.polygons or spec.corridors:
+            parts = [(len(spec.obstacles), "circles"), (len(spec.polygons), "polygons")]
+            parts.append((len(spec.corridors), "corridors"))
+            kinds = " (" + ", ".join(f"{n} {what}" for n, what in parts if n) + ")"
+        total = len(spec.obstacles) + len(spec.polygons) + len(spec.corridors)
         print(
-            f"{path}: ok: {spec.dim}D, {len(spec.obstacles)} obstacles, "
+            f"{path}: ok: {spec.dim}D, {total} obstacles{kinds}, "
             f"start-goal distance {spec.start_goal_distance():.1f} m, "
             f"firmware {spec.vehicle.firmware}"
         )

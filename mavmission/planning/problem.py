@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from mavmission.errors import InputError
 from mavmission.planning.geometry import path_cost, path_length
 from mavmission.world.mapfile import MapSpec
 
@@ -73,6 +74,15 @@ class Problem:
     @classmethod
     def from_map(cls, spec: MapSpec, **overrides: Any) -> Problem:
         """Build the problem a map describes; ``overrides`` replace planner options."""
+        if spec.polygons or spec.corridors or (spec.bounds and spec.bounds.polygon):
+            kind = "a polygon workspace" if not (spec.polygons or spec.corridors) else "polygon"
+            raise InputError(
+                f"{spec.source}: {kind} obstacles are read and validated, but the planners "
+                "do not plan around them yet; use circles for now"
+                if kind == "polygon"
+                else f"{spec.source}: bounds.polygon ({kind}) is read and validated, but the "
+                "planners do not plan inside it yet; use bounds {min, max} for now"
+            )
         bounds = None if spec.bounds is None else (spec.bounds.min, spec.bounds.max)
         limits = spec.altitude_limits
         z_limits = None if limits is None else (limits.min, limits.max)

@@ -18,6 +18,14 @@ import numpy as np
 import yaml
 
 from mavmission.errors import MapError
+from mavmission.world.obstacles import (
+    Corridor,
+    Polygon,
+    point_in_polygon,
+    point_polygon_distance,
+    self_intersection,
+    signed_area,
+)
 
 __all__ = [
     "ALGORITHMS",
@@ -65,6 +73,8 @@ class Obstacle:
     center: tuple[float, ...]
     radius: float
     name: str | None = None
+    #: Metres above the origin; None = infinitely tall.
+    height: float | None = None
 
     @property
     def label(self) -> str:
@@ -74,14 +84,24 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class Bounds:
-    """Axis-aligned workspace box in local metres."""
+    """The workspace: an axis-aligned box, or (2D) a polygon that may be concave.
+
+    For a polygon, ``min`` and ``max`` are its bounding box and ``polygon`` its vertices
+    (counter-clockwise, no closing vertex).
+    """
 
     min: tuple[float, ...]
     max: tuple[float, ...]
+    polygon: tuple[tuple[float, float], ...] | None = None
 
     def contains(self, point: Sequence[float], tol: float = 0.0) -> bool:
-        return all(
+        in_box = all(
             lo - tol <= p <= hi + tol for p, lo, hi in zip(point, self.min, self.max, strict=True)
+        )
+        if not in_box or self.polygon is None:
+            return in_box
+        return point_in_polygon(point, self.polygon) or (
+            tol > 0 and point_polygon_distance(point, self.polygon) <= tol
         )
 
 
@@ -131,6 +151,7 @@ class MapSpec:
     origin: Origin
     start: tuple[float, ...]
     goal: tuple[float, ...]
+    #: Circles (2D) or spheres (3D).
     obstacles: tuple[Obstacle, ...]
     name: str | None = None
     #: 2D: flight altitude above the origin (metres). None for 3D maps.
@@ -142,6 +163,10 @@ class MapSpec:
     safety_margin: float = 0.0
     planner: PlannerOptions = field(default_factory=PlannerOptions)
     mission: MissionOptions = field(default_factory=MissionOptions)
+    #: 2D polygon obstacles (buildings, no-fly zones), before inflation.
+    polygons: tuple[Polygon, ...] = ()
+    #: 2D polyline obstacles with a half-width (power lines, fences), before inflation.
+    corridors: tuple[Corridor, ...] = ()
 
     @property
     def inflation(self) -> float:
@@ -230,7 +255,7 @@ def parse_map(text: str, source: str = "<map>") -> MapSpec:
     # Cheap pre-scan so that a hostile map with millions of obstacles is refused before the
     # YAML parser builds them all. "center" appears once per obstacle; this over-counts only
     # if names contain the word, which is harmless far below the limit.
-    if text.count("center") > MAX_OBSTACLES + 16:
+    if text.count("center") + text.count("polygon") > MAX_OBSTACLES + 16:
         raise MapError(
             source,
             "obstacles",
@@ -403,7 +428,7 @@ class _Validator:
             check=lambda m: m >= 0,
             expected="a safety margin >= 0 metres",
         )
-        obstacles = self.obstacles(top["obstacles"], dim)
+        obstacles, polygons = self.obstacles(top["obstacles"], dim)
         planner = self.planner(top.get("planner", {}))
         mission = self.mission(top.get("mission", {}), altitude)
 
@@ -422,6 +447,7 @@ class _Validator:
             safety_margin=margin,
             planner=planner,
             mission=mission,
+            polygons=polygons,
         )
         self.check_endpoints(spec)
         return spec
@@ -460,6 +486,17 @@ class _Validator:
         return AltitudeLimits(lo, hi)
 
     def bounds(self, value: Any, dim: int) -> Bounds:
+        if isinstance(value, dict) and "polygon" in value:
+            m = self.mapping(value, "bounds", {"polygon"})
+            if dim != 2:
+                raise self.fail(
+                    "bounds.polygon",
+                    "a polygon workspace is for 2D maps; 3D maps take bounds {min, max}",
+                    has_value=False,
+                )
+            ring = self.polygon(m["polygon"], "bounds.polygon")
+            xs, ys = [v[0] for v in ring], [v[1] for v in ring]
+            return Bounds((min(xs), min(ys)), (max(xs), max(ys)), ring)
         m = self.mapping(value, "bounds", {"min", "max"}, ("min", "max"))
         lo = self.point(m["min"], "bounds.min", dim)
         hi = self.point(m["max"], "bounds.max", dim)
@@ -483,9 +520,9 @@ class _Validator:
         firmware = self.choice(m.get("firmware", "px4"), "vehicle.firmware", FIRMWARES)
         return Vehicle(radius, firmware)
 
-    def obstacles(self, value: Any, dim: int) -> tuple[Obstacle, ...]:
+    def obstacles(self, value: Any, dim: int) -> tuple[tuple[Obstacle, ...], tuple[Polygon, ...]]:
         if value is None:
-            return ()
+            return (), ()
         if not isinstance(value, list):
             raise self.fail(
                 "obstacles", f"expected a list of obstacles, not {type_name(value)}", value
@@ -496,10 +533,16 @@ class _Validator:
                 f"{len(value)} obstacles; the limit is {MAX_OBSTACLES}",
                 has_value=False,
             )
-        result = []
+        circles: list[Obstacle] = []
+        polygons: list[Polygon] = []
         for i, item in enumerate(value):
             where = f"obstacles[{i}]"
-            m = self.mapping(item, where, {"center", "radius", "name"}, ("center", "radius"))
+            if isinstance(item, dict) and "polygon" in item:
+                polygons.append(self.polygon_obstacle(item, where, i, dim))
+                continue
+            m = self.mapping(
+                item, where, {"center", "radius", "name", "height"}, ("center", "radius")
+            )
             center = self.point(m["center"], f"{where}.center", dim)
             radius = self.number(
                 m["radius"],
@@ -508,8 +551,75 @@ class _Validator:
                 expected="a radius > 0 metres",
             )
             name = None if m.get("name") is None else str(self.scalar_name(m["name"], where))
-            result.append(Obstacle(i, center, radius, name))
-        return tuple(result)
+            circles.append(Obstacle(i, center, radius, name, self.height(m, where)))
+        return tuple(circles), tuple(polygons)
+
+    def height(self, m: Mapping[str, Any], where: str) -> float | None:
+        if m.get("height") is None:
+            return None
+        return self.number(
+            m["height"],
+            f"{where}.height",
+            check=lambda h: h > 0,
+            expected="a height > 0 metres above the origin",
+        )
+
+    def polygon_obstacle(self, item: Any, where: str, index: int, dim: int) -> Polygon:
+        m = self.mapping(item, where, {"polygon", "name", "height"}, ("polygon",))
+        if dim != 2:
+            raise self.fail(
+                f"{where}.polygon",
+                "polygon obstacles are supported on 2D maps only (a 3D map takes spheres)",
+                has_value=False,
+            )
+        ring = self.polygon(m["polygon"], f"{where}.polygon")
+        name = None if m.get("name") is None else str(self.scalar_name(m["name"], where))
+        return Polygon(index, ring, name, self.height(m, where))
+
+    def polygon(self, value: Any, field: str) -> tuple[tuple[float, float], ...]:
+        """A simple polygon's vertices, counter-clockwise, closing vertex dropped."""
+        if not isinstance(value, list):
+            raise self.fail(
+                field, f"expected a list of [x, y] vertices, not {type_name(value)}", value
+            )
+        ring = [self.point(v, f"{field}[{k}]", 2) for k, v in enumerate(value)]
+        if len(ring) > 3 and ring[0] == ring[-1]:
+            ring.pop()  # a repeated closing vertex, as GeoJSON writes it
+        if len(ring) < 3:
+            raise self.fail(field, f"a polygon needs at least 3 vertices, got {len(ring)}", value)
+        for k in range(len(ring)):
+            if ring[k] == ring[k - 1]:
+                raise self.fail(
+                    f"{field}[{k}]",
+                    f"repeats vertex {(k - 1) % len(ring)}; remove the duplicate",
+                    list(ring[k]),
+                )
+        vertices: list[tuple[float, float]] = [(v[0], v[1]) for v in ring]
+        area = signed_area(vertices)
+        xs, ys = [v[0] for v in vertices], [v[1] for v in vertices]
+        span = max(max(xs) - min(xs), max(ys) - min(ys))
+        (ax, ay), (bx, by) = vertices[0], vertices[1]
+        if all(
+            abs((bx - ax) * (y - ay) - (by - ay) * (x - ax)) <= 1e-12 * span * span
+            for x, y in vertices
+        ):
+            raise self.fail(field, "the polygon has zero area (its vertices are collinear)", value)
+        crossing = self_intersection(vertices)
+        if crossing is not None:
+            i, j = crossing
+            n = len(vertices)
+            raise self.fail(
+                field,
+                f"the polygon intersects itself: edge {i} ({fmt(vertices[i])} -> "
+                f"{fmt(vertices[(i + 1) % n])}) meets edge {j} ({fmt(vertices[j])} -> "
+                f"{fmt(vertices[(j + 1) % n])}); draw it as a simple polygon",
+                has_value=False,
+            )
+        if abs(area) <= 1e-12 * span * span:
+            raise self.fail(field, "the polygon has zero area", value)
+        if area < 0:
+            vertices.reverse()
+        return tuple(vertices)
 
     def scalar_name(self, value: Any, where: str) -> str:
         if isinstance(value, str | int) and not isinstance(value, bool):
@@ -609,6 +719,17 @@ class _Validator:
                     f"z lies outside the altitude limits [{limits.min:g}, {limits.max:g}]",
                     list(point),
                 )
+            for poly in spec.polygons:
+                distance = point_polygon_distance(point, poly.vertices)
+                if distance <= spec.inflation:
+                    where = "inside" if distance == 0 else f"{distance:g} m from"
+                    raise self.fail(
+                        label,
+                        f"lies {where} {poly.label} (inflated by {spec.inflation:g} m = "
+                        f"vehicle {spec.vehicle.radius:g} + margin {spec.safety_margin:g}); "
+                        "move it or reshape the polygon",
+                        list(point),
+                    )
             if not spec.obstacles:
                 continue
             centers = spec.centers()
