@@ -27,11 +27,8 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import breadth_first_order, connected_components
-from scipy.spatial import cKDTree
 
+from mavmission.planning.neighbours import Graph, PointIndex, components
 from mavmission.planning.problem import Problem
 
 __all__ = [
@@ -123,8 +120,8 @@ def enclosure_2d(problem: Problem) -> Enclosure | None:
     s = np.asarray(problem.start, float)
     g = np.asarray(problem.goal, float)
     # Edges between strictly overlapping discs.
-    tree = cKDTree(c)
-    pairs = tree.query_pairs(2.0 * float(r.max()), output_type="ndarray")
+    tree = PointIndex(c)
+    pairs = tree.query_pairs(2.0 * float(r.max()))
     if len(pairs):
         dist = np.hypot(*(c[pairs[:, 0]] - c[pairs[:, 1]]).T)
         pairs = pairs[dist < r[pairs[:, 0]] + r[pairs[:, 1]] - 2 * LB_SLACK_M]
@@ -205,7 +202,7 @@ def _edge_parity(
 def _odd_cycle(n: int, edges: np.ndarray, parity: np.ndarray) -> list[int] | None:
     """A cycle with odd total parity in the graph, as a vertex list, or None.
 
-    Breadth-first spanning forest with parity potentials (scipy); an edge whose endpoints'
+    Breadth-first spanning forest with parity potentials; an edge whose endpoints'
     potentials disagree with its own parity closes an odd cycle with the tree paths.
     """
 
@@ -214,10 +211,8 @@ def _odd_cycle(n: int, edges: np.ndarray, parity: np.ndarray) -> list[int] | Non
     u_all = edges[:, 0].astype(np.int64)
     v_all = edges[:, 1].astype(np.int64)
     w_all = parity.astype(np.int8)
-    graph = coo_matrix(
-        (np.ones(2 * len(edges)), (np.r_[u_all, v_all], np.r_[v_all, u_all])), shape=(n, n)
-    ).tocsr()
-    _, labels = connected_components(graph, directed=False)
+    graph = Graph(n, u_all, v_all)
+    labels = graph.components()
     # Only components with at least one crossing edge can separate start from goal.
     odd_labels = np.unique(labels[u_all[w_all == 1]])
     key = np.r_[u_all * n + v_all, v_all * n + u_all]
@@ -228,7 +223,7 @@ def _odd_cycle(n: int, edges: np.ndarray, parity: np.ndarray) -> list[int] | Non
     pred_all = np.full(n, -9999, np.int64)
     for lab in odd_labels:
         root = int(np.nonzero(labels == lab)[0][0])
-        order, pred = breadth_first_order(graph, root, directed=False, return_predecessors=True)
+        order, pred = graph.bfs(root)
         pred_all[order] = pred[order]
         parents = pred[order[1:]]
         w_tree = kw_s[np.searchsorted(key_s, parents * n + order[1:])]
@@ -500,7 +495,7 @@ def length_bound_2d(problem: Problem, deadline: float, work: int = 10**9) -> Len
         )
     best = LengthBound(straight, False, discs=len(subset))
 
-    tree = cKDTree(c_all)
+    tree = PointIndex(c_all)
     rmax = float(r_all.max())
     comp, comp_members = _overlap_components(c_all, r_all, tree, rmax)
     iterations = 0
@@ -557,17 +552,16 @@ def length_bound_2d(problem: Problem, deadline: float, work: int = 10**9) -> Len
 
 
 def _overlap_components(
-    c: np.ndarray, r: np.ndarray, tree: object, rmax: float
+    c: np.ndarray, r: np.ndarray, tree: PointIndex, rmax: float
 ) -> tuple[np.ndarray, list[np.ndarray]]:
     """Connected components of the overlap graph of the discs."""
 
     n = len(r)
-    pairs = tree.query_pairs(2.0 * rmax, output_type="ndarray")  # type: ignore[attr-defined]
+    pairs = tree.query_pairs(2.0 * rmax)
     if len(pairs):
         dist = np.hypot(*(c[pairs[:, 0]] - c[pairs[:, 1]]).T)
         pairs = pairs[dist < r[pairs[:, 0]] + r[pairs[:, 1]]]
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
+    labels = components(n, pairs)
     order = np.argsort(labels, kind="stable")
     bounds = np.searchsorted(labels[order], np.arange(labels.max() + 2))
     members = [order[bounds[k] : bounds[k + 1]] for k in range(labels.max() + 1)]
@@ -584,7 +578,7 @@ def _arc_delta(graph: _TangentGraph, a: int, b: int) -> float:
 def _arc_hits(
     c_all: np.ndarray,
     r_all: np.ndarray,
-    tree: object,
+    tree: PointIndex,
     rmax: float,
     i: int,
     a0: float,
@@ -592,7 +586,7 @@ def _arc_hits(
     graph: _TangentGraph,
 ) -> set[int]:
     """Discs of the full set that intersect an arc of circle i (angle a0, sweep da either way)."""
-    near = tree.query_ball_point(c_all[i], r_all[i] + rmax)  # type: ignore[attr-defined]
+    near = tree.query_ball_point(c_all[i], r_all[i] + rmax)
     out: set[int] = set()
     ri = r_all[i]
     for j in near:
@@ -618,14 +612,14 @@ def _segment_hits(
     b: np.ndarray,
     c: np.ndarray,
     r: np.ndarray,
-    tree: object | None = None,
+    tree: PointIndex | None = None,
     rmax: float = 0.0,
 ) -> np.ndarray:
     """Indices of discs the segment a-b penetrates by more than the slack."""
     if tree is not None:
         mid = 0.5 * (a + b)
         half = 0.5 * float(np.hypot(*(b - a)))
-        found = tree.query_ball_point(mid, half + rmax)  # type: ignore[attr-defined]
+        found = tree.query_ball_point(mid, half + rmax)
         cand = np.asarray(found, dtype=np.int64)
         if not len(cand):
             return cand
@@ -793,14 +787,13 @@ def enclosure_3d(problem: Problem) -> Enclosure | None:
     r = np.asarray(problem.radii, float).reshape(-1)
     if not len(r):
         return None
-    tree = cKDTree(c)
-    pairs = tree.query_pairs(2.0 * float(r.max()), output_type="ndarray")
+    tree = PointIndex(c)
+    pairs = tree.query_pairs(2.0 * float(r.max()))
     if len(pairs):
         dist = np.linalg.norm(c[pairs[:, 0]] - c[pairs[:, 1]], axis=1)
         pairs = pairs[dist < r[pairs[:, 0]] + r[pairs[:, 1]]]
     n = len(r)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
+    labels = components(n, pairs)
     for name, p in (("goal", problem.goal), ("start", problem.start)):
         pv = np.asarray(p, float)
         for lab in np.unique(labels):
@@ -835,6 +828,7 @@ def _voxel_enclosure(
     corners strictly inside, balls being convex), so every free path visits a chain of
     unblocked, corner-adjacent cells: different components prove that no path exists.
     """
+    from scipy import ndimage  # 3D only; its import costs about 0.2-0.5 s of every start
 
     c = np.asarray(problem.centers, float).reshape(-1, 3)
     r = np.asarray(problem.radii, float).reshape(-1) - LB_SLACK_M

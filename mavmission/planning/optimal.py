@@ -42,6 +42,7 @@ from mavmission.planning.lowerbound import (
     length_bound_3d,
     min_turns_2d,
 )
+from mavmission.planning.neighbours import SMALL_N
 from mavmission.planning.problem import PlanResult, PlanStatus, Point, Problem
 from mavmission.planning.spatial import Obstacles
 
@@ -383,45 +384,91 @@ def _polish(
     return best, best_cost
 
 
+#: Steps of the 8-connected grid: (dx, dy) and its length in cells.
+_GRID_STEPS = tuple(
+    (dx, dy, math.hypot(dx, dy)) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy
+)
+
+
+def _grid_geodesic(free: np.ndarray, src: int, cs: float) -> np.ndarray:
+    """Shortest 8-connected distances over the ``free`` cells from cell ``src``.
+
+    Relaxes every cell at once in numpy until nothing changes: the fixed point of
+    dist[v] = min(dist[u] + w(u, v)), which is also what Dijkstra computes, to the bit
+    (with positive weights the fixed point is unique). Open grids settle in about as many
+    sweeps as the grid is wide; a maze that needs far more goes to scipy's Dijkstra.
+    """
+    nx, ny = free.shape
+    dist = np.full((nx + 2, ny + 2), np.inf)
+    inner = dist[1:-1, 1:-1]
+    inner.flat[src] = 0.0
+    blocked = ~free
+    shifted = [
+        (dist[1 + dx : nx + 1 + dx, 1 + dy : ny + 1 + dy], cs * w) for dx, dy, w in _GRID_STEPS
+    ]
+    for _ in range(4 * (nx + ny)):
+        best = inner.copy()
+        for view, w in shifted:
+            np.minimum(best, view + w, out=best)
+        best[blocked] = np.inf
+        best.flat[src] = 0.0
+        if np.array_equal(best, inner):
+            return best
+        inner[...] = best
+    return _grid_dijkstra(free, src, cs)
+
+
+def _grid_dijkstra(free: np.ndarray, src: int, cs: float) -> np.ndarray:
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    nx, ny = free.shape
+    flat = free.ravel()
+    ids = np.arange(nx * ny).reshape(nx, ny)
+    rows, cols, wts = [], [], []
+    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        a = ids[max(0, -dx) : nx - max(0, dx), max(0, -dy) : ny - max(0, dy)]
+        b = ids[max(0, -dx) + dx : nx - max(0, dx) + dx, max(0, -dy) + dy : ny - max(0, dy) + dy]
+        ok = flat[a.ravel()] & flat[b.ravel()]
+        rows.append(a.ravel()[ok])
+        cols.append(b.ravel()[ok])
+        wts.append(np.full(int(ok.sum()), cs * math.hypot(dx, dy)))
+    graph = coo_matrix(
+        (np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(nx * ny, nx * ny),
+    ).tocsr()
+    return np.asarray(dijkstra(graph, directed=False, indices=src)).reshape(nx, ny)
+
+
 def _geodesic_fields(obs: Obstacles, grid: tuple[Vec, float, Vec], roots: list[Vec]) -> list[Vec]:
     """Grid-geodesic distance (8-connected free cells) from each root to every cell.
 
     A heuristic only (it ignores gaps narrower than a cell and is scaled down to undercut
     Euclidean-like distances): it tells the beam that a pocket is a dead end.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
-    from scipy.spatial import cKDTree
-
     lo, cs, shape = grid
     nx, ny = int(shape[0]), int(shape[1])
     ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     centers = np.stack([lo[0] + (ix.ravel() + 0.5) * cs, lo[1] + (iy.ravel() + 0.5) * cs], axis=1)
     free = obs.in_box_many(centers)
-    if obs.n:
+    if obs.n > SMALL_N:
+        from scipy.spatial import cKDTree
+
         pairs = cKDTree(centers).sparse_distance_matrix(
             cKDTree(obs.c), obs.rmax, output_type="coo_matrix"
         )
         inside = pairs.data < obs.r[pairs.col]
         free[pairs.row[inside]] = False
-    ids = np.arange(nx * ny).reshape(nx, ny)
-    rows, cols, wts = [], [], []
-    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
-        a = ids[max(0, -dx) : nx - max(0, dx), max(0, -dy) : ny - max(0, dy)]
-        b = ids[max(0, -dx) + dx : nx - max(0, dx) + dx, max(0, -dy) + dy : ny - max(0, dy) + dy]
-        ok = free[a.ravel()] & free[b.ravel()]
-        rows.append(a.ravel()[ok])
-        cols.append(b.ravel()[ok])
-        wts.append(np.full(int(ok.sum()), cs * math.hypot(dx, dy)))
-    r_ = np.concatenate(rows)
-    c_ = np.concatenate(cols)
-    w_ = np.concatenate(wts)
-    graph = coo_matrix((w_, (r_, c_)), shape=(nx * ny, nx * ny)).tocsr()
+    elif obs.n:
+        for k in range(0, obs.n, 64):
+            c, r = obs.c[k : k + 64], obs.r[k : k + 64]
+            d = np.sqrt(((centers[:, None, :] - c[None, :, :]) ** 2).sum(axis=2))
+            free &= ~(d < r).any(axis=1)
     out = []
     for root in roots:
         cell = np.clip(((root - lo) / cs).astype(int), 0, shape - 1)
         src = int(cell[0] * ny + cell[1])
-        dist = dijkstra(graph, directed=False, indices=src)
+        dist = _grid_geodesic(free.reshape(nx, ny), src, cs).ravel()
         if not free[src]:
             dist = np.full(nx * ny, np.inf)
         out.append(
