@@ -4,6 +4,6 @@ Each command imports what its options need when they need it, so that ``validate
 pay for pymavlink, nor ``plan`` for matplotlib without ``--plot``.
 """
 
-from mavmission.cli.main import build_parser, main
+from mavmission.cli.commands import build_parser, main
 
 __all__ = ["build_parser", "main"]

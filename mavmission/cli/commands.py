@@ -793,3 +793,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return EXIT_OK
+    except Exception as exc:  # a bug: one line for the pilot, the traceback with --debug
+        if args.debug:
+            raise
+        what = str(exc).splitlines()[0][:200] if str(exc) else ""
+        detail = f"{type(exc).__name__}: {what}" if what else type(exc).__name__
+        err(
+            f"internal error in '{args.command}' ({detail}); this is a bug in mavmission. "
+            "Run with --debug for details."
+        )
+        return EXIT_INTERNAL
