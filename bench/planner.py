@@ -28,7 +28,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from mavmission.planning.dispatch import plan
-from mavmission.planning.geometry import check_path, path_cost
+from mavmission.planning.geometry import path_cost
 from mavmission.planning.problem import PlanResult, Problem
 from mavmission.planning.spatial import Obstacles
 from mavmission.world.mapfile import load_map
@@ -131,9 +131,7 @@ def _greedy_drop(pts: list[tuple[float, ...]], obs: Obstacles) -> list[tuple[flo
 def fmt(row: Row, problem: Problem, lb: float) -> str:
     if not row.path:
         return f"none{(' (' + row.note + ')') if row.note else ''}, {row.time_s:.2f}s"
-    ok = check_path(
-        row.path, problem.centers, problem.radii, bounds=problem.bounds, z_limits=problem.z_limits
-    ).ok
+    ok = problem.check(row.path).ok
     cost = path_cost(row.path, problem.turn_cost)
     gap = f" x{cost / lb:.3f}" if lb > 0 and math.isfinite(lb) else ""
     return f"{cost:.1f} ({len(row.path) - 2}){gap}, {row.time_s:.2f}s" + (

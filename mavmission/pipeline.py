@@ -130,6 +130,8 @@ def run_job(
     timings["build"] = time.perf_counter() - t0
 
     report = JobReport(spec, problem, result, mission, timings=timings)
+    if problem.dropped:
+        report.warnings.append(problem.dropped)
     t0 = time.perf_counter()
     if options.plot_file is not None:
         from mavmission.files.plot import plot_plan
@@ -139,7 +141,7 @@ def run_job(
             result,
             options.plot_file,
             title=spec.name,
-            raw_radii=spec.radii(),
+            raw_radii=problem.radii - spec.inflation,
         )
         report.plot = os.fspath(options.plot_file)
     report.files = export_files(

@@ -80,10 +80,41 @@ def test_a_polygon_workspace_is_its_bounding_box_plus_the_ring() -> None:
     assert spec.bounds.contains((0, 0)) and not spec.bounds.contains((50, 4))
 
 
-def test_the_planner_refuses_polygons_until_it_plans_around_them() -> None:
+def test_the_problem_carries_polygons_workspace_and_inflation() -> None:
+    spec = parsed(
+        "  - {polygon: [[40, -10], [60, -10], [60, 10], [40, 10]], name: hangar}\n"
+        "  - {center: [20, 30], radius: 2}\n",
+        "bounds: {polygon: [[-5, -20], [120, -20], [120, 40], [-5, 40]]}\n",
+    )
+    problem = Problem.from_map(spec)
+    assert problem.has_polygons and len(problem.polygons) == 1
+    assert problem.polygons[0].shape == (4, 2) and problem.inflation == 0.5
+    assert problem.polygon_labels == ("obstacles[0] 'hangar'",)
+    assert problem.workspace is not None and problem.workspace.shape == (4, 2)
+    assert list(problem.radii) == [2.5] and problem.dropped == ""
+
+
+def test_obstacles_lower_than_the_flight_altitude_are_dropped_and_counted() -> None:
+    spec = parsed(
+        "  - {polygon: [[40, -10], [60, -10], [60, 10], [40, 10]], name: shed, height: 29}\n"
+        "  - {polygon: [[40, 20], [60, 20], [60, 30], [40, 30]], name: tower, height: 29.5}\n"
+        "  - {center: [20, 30], radius: 2, height: 10}\n"
+        "  - {center: [20, -30], radius: 2}\n"
+    )
+    problem = Problem.from_map(spec)
+    # 29 + 0.5 < 30 is dropped; 29.5 + 0.5 reaches the altitude and blocks.
+    assert problem.polygon_labels == ("obstacles[1] 'tower'",)
+    assert problem.labels == ("obstacles[3]",)
+    assert problem.dropped.startswith("2 obstacles lower than the flight altitude (30 m)")
+    assert "'shed'" in problem.dropped and "obstacles[2]" in problem.dropped
+
+
+def test_the_seed_planner_refuses_polygons_with_a_clear_message() -> None:
+    from mavmission.planning.dispatch import plan
+
     spec = parsed("  - {polygon: [[40, -10], [60, -10], [60, 10], [40, 10]]}\n")
-    with pytest.raises(InputError, match="do not plan around them yet"):
-        Problem.from_map(spec)
+    with pytest.raises(InputError, match=r"seed planner .* circles only .* 1 polygon"):
+        plan(Problem.from_map(spec), "seed")
 
 
 def test_polygon_predicates() -> None:

@@ -68,10 +68,13 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             parts.append((len(spec.corridors), "corridors"))
             kinds = " (" + ", ".join(f"{n} {what}" for n, what in parts if n) + ")"
         total = len(spec.obstacles) + len(spec.polygons) + len(spec.corridors)
+        from mavmission.planning.problem import dropped_note
+
+        dropped = dropped_note(spec)
         print(
             f"{path}: ok: {spec.dim}D, {total} obstacles{kinds}, "
             f"start-goal distance {spec.start_goal_distance():.1f} m, "
-            f"firmware {spec.vehicle.firmware}"
+            f"firmware {spec.vehicle.firmware}" + (f"; {dropped}" if dropped else "")
         )
     return status
 

@@ -12,7 +12,6 @@ import math
 import time
 
 from mavmission.errors import InputError
-from mavmission.planning.geometry import check_path
 from mavmission.planning.problem import PlanResult, PlanStatus, Problem
 
 __all__ = ["ALGORITHMS", "plan"]
@@ -46,9 +45,7 @@ def _verified(problem: Problem, result: PlanResult, elapsed: float) -> PlanResul
     problems = []
     if tuple(wps[0]) != tuple(problem.start) or tuple(wps[-1]) != tuple(problem.goal):
         problems.append("path does not start at start and end at goal")
-    check = check_path(
-        wps, problem.centers, problem.radii, bounds=problem.bounds, z_limits=problem.z_limits
-    )
+    check = problem.check(wps)
     if not check.ok:
         problems.append(check.reason)
     if problem.max_turn_deg is not None:

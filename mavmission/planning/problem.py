@@ -9,7 +9,7 @@ values, not exceptions (as in OMPL's ``PlannerStatus``).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
@@ -17,10 +17,10 @@ from typing import Any
 import numpy as np
 
 from mavmission.errors import InputError
-from mavmission.planning.geometry import path_cost, path_length
+from mavmission.planning.geometry import PathCheck, check_path, path_cost, path_length
 from mavmission.world.mapfile import MapSpec
 
-__all__ = ["PLANNING_MARGIN_M", "PlanResult", "PlanStatus", "Point", "Problem"]
+__all__ = ["PLANNING_MARGIN_M", "PlanResult", "PlanStatus", "Point", "Problem", "dropped_note"]
 
 Point = tuple[float, ...]
 
@@ -44,7 +44,8 @@ class PlanStatus(StrEnum):
 
 @dataclass(frozen=True)
 class Problem:
-    """A planning problem in local metres (2D circles or 3D spheres)."""
+    """A planning problem in local metres: 2D circles, polygons, corridors, a workspace
+    ring; or 3D spheres."""
 
     start: Point
     goal: Point
@@ -63,6 +64,22 @@ class Problem:
     max_depth: int = 3
     #: How to name obstacle i in messages (``obstacles[12] 'water tower'``).
     labels: tuple[str, ...] = ()
+    #: 2D polygon obstacles: (k, 2) vertex arrays, counter-clockwise, no closing vertex,
+    #: *not* inflated: a path must keep ``inflation`` from each closed polygon region.
+    polygons: tuple[np.ndarray, ...] = ()
+    #: 2D polyline obstacles (power lines, fences): (k, 2) point arrays, not inflated.
+    corridors: tuple[np.ndarray, ...] = ()
+    #: (len(corridors),) half-widths *with* the inflation: the clearance each polyline needs.
+    corridor_widths: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: 2D inclusion ring (counter-clockwise, not inflated): the path stays inside it, at least
+    #: ``inflation`` from its edges. ``bounds`` is then its bounding box.
+    workspace: np.ndarray | None = None
+    #: Vehicle radius + safety margin: the clearance from polygons and the workspace ring.
+    inflation: float = 0.0
+    polygon_labels: tuple[str, ...] = ()
+    corridor_labels: tuple[str, ...] = ()
+    #: What ``from_map`` left out and why (obstacles lower than the flight altitude), or "".
+    dropped: str = ""
 
     @property
     def dim(self) -> int:
@@ -71,17 +88,38 @@ class Problem:
     def label(self, i: int) -> str:
         return self.labels[i] if i < len(self.labels) else f"obstacles[{i}]"
 
+    def check(self, path: Sequence[Sequence[float]]) -> PathCheck:
+        """The independent checker (:func:`~mavmission.planning.geometry.check_path`) applied
+        to every obstacle kind of this problem."""
+        return check_path(
+            path,
+            self.centers,
+            self.radii,
+            bounds=self.bounds,
+            z_limits=self.z_limits,
+            polygons=self.polygons,
+            inflation=self.inflation,
+            corridors=self.corridors,
+            corridor_widths=self.corridor_widths,
+            workspace=self.workspace,
+        )
+
+    @property
+    def has_polygons(self) -> bool:
+        """Whether the problem needs the polygon planner (polygons, corridors or a ring)."""
+        return bool(self.polygons or self.corridors or self.workspace is not None)
+
     @classmethod
     def from_map(cls, spec: MapSpec, **overrides: Any) -> Problem:
-        """Build the problem a map describes; ``overrides`` replace planner options."""
-        if spec.polygons or spec.corridors or (spec.bounds and spec.bounds.polygon):
-            kind = "a polygon workspace" if not (spec.polygons or spec.corridors) else "polygon"
+        """Build the problem a map describes; ``overrides`` replace planner options.
+
+        On a 2D map, obstacles whose height + inflation is below the flight altitude are left
+        out (the vehicle flies over them); ``dropped`` says how many.
+        """
+        if spec.dim == 3 and (spec.polygons or spec.corridors):
             raise InputError(
-                f"{spec.source}: {kind} obstacles are read and validated, but the planners "
-                "do not plan around them yet; use circles for now"
-                if kind == "polygon"
-                else f"{spec.source}: bounds.polygon ({kind}) is read and validated, but the "
-                "planners do not plan inside it yet; use bounds {min, max} for now"
+                f"{spec.source}: polygon and corridor obstacles (vertical prisms) are not "
+                "supported on 3D maps yet; use spheres"
             )
         bounds = None if spec.bounds is None else (spec.bounds.min, spec.bounds.max)
         limits = spec.altitude_limits
@@ -95,16 +133,61 @@ class Problem:
             "max_depth": opts.max_depth,
         }
         values.update({k: v for k, v in overrides.items() if v is not None})
+        keep = _blocks(spec)
+        circles = [o for o in spec.obstacles if keep(o.height)]
+        polygons = [p for p in spec.polygons if keep(p.height)]
+        corridors = [c for c in spec.corridors if keep(c.height)]
+        inflation = spec.inflation
+        centers = (
+            np.array([o.center for o in circles], dtype=float)
+            if circles
+            else np.zeros((0, spec.dim))
+        )
+        radii = np.array([o.radius for o in circles], dtype=float) + inflation
+        ring = spec.bounds.polygon if spec.bounds is not None else None
         return cls(
             start=spec.start,
             goal=spec.goal,
-            centers=spec.centers(),
-            radii=spec.inflated_radii(),
+            centers=centers,
+            radii=radii.reshape(-1),
             bounds=bounds,
             z_limits=z_limits,
-            labels=tuple(o.label for o in spec.obstacles),
+            labels=tuple(o.label for o in circles),
+            polygons=tuple(np.array(p.vertices, dtype=float) for p in polygons),
+            corridors=tuple(np.array(c.points, dtype=float) for c in corridors),
+            corridor_widths=np.array([c.radius + inflation for c in corridors], dtype=float),
+            workspace=None if ring is None else np.array(ring, dtype=float),
+            inflation=inflation,
+            polygon_labels=tuple(p.label for p in polygons),
+            corridor_labels=tuple(c.label for c in corridors),
+            dropped=dropped_note(spec),
             **values,
         )
+
+
+def _blocks(spec: MapSpec) -> Callable[[float | None], bool]:
+    """Whether an obstacle of a given height blocks a 2D map's flight altitude."""
+    altitude = spec.altitude
+    if spec.dim != 2 or altitude is None:
+        return lambda height: True
+    return lambda height: height is None or height + spec.inflation >= altitude
+
+
+def dropped_note(spec: MapSpec) -> str:
+    """'3 obstacles lower than the flight altitude (30 m) were dropped: ...' or ""."""
+    keep = _blocks(spec)
+    low = [o.label for o in spec.obstacles if not keep(o.height)]
+    low += [p.label for p in spec.polygons if not keep(p.height)]
+    low += [c.label for c in spec.corridors if not keep(c.height)]
+    if not low:
+        return ""
+    named = ", ".join(low[:4]) + (", ..." if len(low) > 4 else "")
+    what = "obstacle" if len(low) == 1 else "obstacles"
+    verb = "was" if len(low) == 1 else "were"
+    return (
+        f"{len(low)} {what} lower than the flight altitude ({spec.altitude:g} m) {verb} "
+        f"dropped (height + inflation {spec.inflation:g} m below it): {named}"
+    )
 
 
 @dataclass(frozen=True)

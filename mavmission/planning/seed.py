@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from mavmission.errors import InputError
 from mavmission.planning.geometry import (
     CHECK_SLACK_M,
     check_path,
@@ -92,7 +93,22 @@ class _Search:
 
 
 def plan_seed(problem: Problem) -> PlanResult:
-    """Plan with the thesis method; always returns a result, "no path" included."""
+    """Plan with the thesis method; always returns a result, "no path" included.
+
+    Raises :class:`InputError` (exit 2) on maps with polygons, corridors or a polygon
+    workspace: the thesis defines its rays, tangents and turning points for circles only.
+    """
+    if problem.has_polygons:
+        kinds = [
+            (len(problem.polygons), "polygon"),
+            (len(problem.corridors), "corridor"),
+            (int(problem.workspace is not None), "polygon workspace"),
+        ]
+        what = ", ".join(f"{n} {k}{'s' if n > 1 else ''}" for n, k in kinds if n)
+        raise InputError(
+            f"the seed planner (the thesis method) is defined for circles only and this map "
+            f"has {what}; use --algorithm optimal"
+        )
     t0 = time.perf_counter()
     dim = problem.dim
     centers = np.asarray(problem.centers, float).reshape(-1, dim)
