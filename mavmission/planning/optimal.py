@@ -43,7 +43,7 @@ from mavmission.planning.lowerbound import (
     min_turns_2d,
 )
 from mavmission.planning.problem import PlanResult, PlanStatus, Point, Problem
-from mavmission.planning.spatial import Obstacles
+from mavmission.planning.spatial import FreeSpace, Obstacles
 
 #: Work cap of the lower-bound computation (circle builds x relaxation size).
 LB_WORK = 3_000
@@ -149,6 +149,11 @@ def plan_optimal(problem: Problem, params: SearchParams | None = None) -> PlanRe
             turn_cost=tc,
             stats=dict(stats),
         )
+
+    if problem.has_polygons and problem.dim == 2:
+        from mavmission.planning.polyplan import plan_polygons
+
+        return plan_polygons(problem, deadline, done)
 
     # ---- trivial proofs
     for name, p in (("start", start), ("goal", goal)):
@@ -701,7 +706,7 @@ def fan_search(
 
 def refine_path(
     path: list[np.ndarray],
-    obs: Obstacles,
+    obs: FreeSpace,
     tc: float,
     max_turn: float | None,
     deadline: float,
@@ -771,7 +776,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _drop_vertices(
-    pts: list[np.ndarray], obs: Obstacles, max_turn: float | None
+    pts: list[np.ndarray], obs: FreeSpace, max_turn: float | None
 ) -> list[np.ndarray]:
     """Remove vertices whose neighbours see each other, the biggest saving first."""
     changed = True
@@ -797,7 +802,7 @@ def _drop_vertices(
 
 
 def _merge_vertices(
-    pts: list[np.ndarray], obs: Obstacles, tc: float, max_turn: float | None
+    pts: list[np.ndarray], obs: FreeSpace, tc: float, max_turn: float | None
 ) -> list[np.ndarray]:
     """Replace vertices i..j by the crossing of segments (i-1, i) and (j, j+1) when cheaper."""
     if len(pts[0]) != 2:

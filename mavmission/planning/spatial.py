@@ -13,7 +13,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -21,9 +21,22 @@ from mavmission.planning.problem import PLANNING_MARGIN_M, Problem
 
 PointLike = Sequence[float] | np.ndarray[Any, Any]
 
-__all__ = ["Obstacles", "PointLike", "box_exit_distance", "halfplane_exit_distance"]
+__all__ = ["FreeSpace", "Obstacles", "PointLike", "box_exit_distance", "halfplane_exit_distance"]
 
 TWO_PI = 2.0 * math.pi
+
+
+class FreeSpace(Protocol):
+    """What the local optimisation needs of a world: exact segment queries and a box."""
+
+    search_lo: np.ndarray
+    search_hi: np.ndarray
+
+    def segment_free(self, a: PointLike, b: PointLike) -> bool: ...
+
+    def segments_free(self, a: np.ndarray, b: np.ndarray) -> np.ndarray: ...
+
+    def path_free(self, pts: Sequence[np.ndarray]) -> bool: ...
 
 
 class Obstacles:

@@ -1,0 +1,387 @@
+"""Certificates on polygon maps: the exact shortest path (a lower bound) and no-path proofs.
+
+**Shortest path.** Among rounded obstacles a shortest path is made of straight legs tangent
+to the corner discs (radius r at convex vertices, tangent points inside the vertex's normal
+cone), circles and corridor discs, joined by arcs along them. A* runs over the arrivals at
+discs: from an arrival, the path follows the disc in its turning direction (within the normal
+cone) to a departure tangent, then along a free tangent leg to the next disc or the goal.
+Departures of a disc are built when the search first leaves it, checked exactly against the
+capsules of the *active* obstacles. Obstacles are added lazily: solve, add every obstacle the
+path hits (and those within ``NEIGHBOURS`` of it), repeat. The shortest path among fewer
+obstacles is never longer, so every round is a valid lower bound; when nothing is hit it is
+the exact shortest path (arcs are not checked against other obstacles, which can only make
+the bound smaller). Obstacles are shrunk by ``LB_SHRINK`` so rounding never inflates it.
+
+**No path.** A grid around the goal (then the start) marks cells that lie entirely inside one
+inflated obstacle, inside a polygon, or outside the workspace: no valid point is in such a
+cell. A path visits a chain of 8-adjacent unmarked cells, so if the goal's component of
+unmarked cells closes before reaching the start, there is no path; the obstacles that border
+that component are named.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mavmission.planning.polyworld import LB_SHRINK, PolyWorld
+
+Vec = np.ndarray[Any, Any]
+
+__all__ = ["PolyBound", "poly_enclosure", "poly_length_bound"]
+
+TWO_PI = 2.0 * math.pi
+#: Obstacles within this distance (metres) of a relaxed path join the active set with it.
+NEIGHBOURS = 1.0
+
+
+@dataclass
+class PolyBound:
+    """Result of :func:`poly_length_bound`."""
+
+    length: float
+    feasible: bool
+    exact: bool
+    #: The relaxed shortest path as a polyline (arcs sampled), for guides.
+    points: list[Vec] = field(default_factory=list)
+    #: Discs the path wraps around (disc indices of the world), in path order.
+    contacts: list[int] = field(default_factory=list)
+    groups: int = 0
+    rounds: int = 0
+
+
+class _Tangents:
+    """Lazy tangent graph over the active discs of a world."""
+
+    def __init__(self, world: PolyWorld, start: Vec, goal: Vec, active: Vec) -> None:
+        self.w = world
+        self.start, self.goal = start, goal
+        self.active_caps = active[world.group]
+        self.discs = np.nonzero(active[world.dgroup])[0]
+        self.c = world.dc[self.discs]
+        # Tangent to discs a little larger than the (shrunk) capsules, so legs never graze.
+        self.r = np.maximum(world.dr[self.discs] - 0.5 * LB_SHRINK, 0.0)
+        self.phi = world.dphi[self.discs]
+        self.span = world.dspan[self.discs]
+        self.deps: dict[tuple[int, int], tuple[Vec, ...]] = {}
+        self.work = 0
+
+    def in_cone(self, j: Vec, th: Vec) -> Vec:
+        rel = np.mod(th - self.phi[j], TWO_PI)
+        return np.asarray((self.span[j] >= TWO_PI - 1e-12) | (rel <= self.span[j] + 1e-9))
+
+    def _free(self, p: Vec, q: Vec) -> Vec:
+        d = q - p
+        ln = np.hypot(d[:, 0], d[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = np.where(ln[:, None] > 0, d / ln[:, None], np.array([1.0, 0.0]))
+        self.work += len(p)
+        free = self.w.free_length(p, u, ln, rho=self.w.rho_lb, active=self.active_caps)
+        return np.asarray(free >= ln - 1e-9)
+
+    def legs(self, ci: Vec, ri: float, oi: int, i: int) -> tuple[Vec, Vec, Vec, Vec, Vec, Vec, Vec]:
+        """Free tangent legs leaving disc ``i`` (or a point, ``i = -1``) turning ``oi``: to
+        every other active disc (both turning directions) and to the goal.
+
+        Returns (departure angle, target disc (-1 = goal), target turn, arrival angle,
+        length, departure point, arrival point)."""
+        m = len(self.r)
+        tj = np.concatenate([np.arange(m), np.arange(m), [-1]])
+        oj = np.concatenate([np.ones(m, int), -np.ones(m, int), [0]])
+        cj = np.concatenate([self.c, self.c, self.goal[None, :]])
+        rj = np.concatenate([self.r, self.r, [0.0]])
+        keep = tj != i
+        tj, oj, cj, rj = tj[keep], oj[keep], cj[keep], rj[keep]
+        delta = cj - ci
+        dist = np.hypot(delta[:, 0], delta[:, 1])
+        k = oj * rj - oi * ri
+        ok = dist > np.abs(k) + 1e-12
+        tj, oj, cj, rj, delta, dist, k = (x[ok] for x in (tj, oj, cj, rj, delta, dist, k))
+        gamma = np.arctan2(delta[:, 1], delta[:, 0]) - np.arcsin(k / dist)
+        n = np.stack([-np.sin(gamma), np.cos(gamma)], axis=1)
+        pi_ = ci[None, :] - (oi * ri) * n
+        pj = cj - (oj * rj)[:, None] * n
+        th_i = np.arctan2(-oi * n[:, 1], -oi * n[:, 0]) if ri > 0 else np.zeros(len(n))
+        th_j = np.arctan2(-(oj[:, None] * n)[:, 1], -(oj[:, None] * n)[:, 0])
+        good = np.ones(len(n), bool)
+        if i >= 0:
+            good &= self.in_cone(np.full(len(n), i), th_i)
+        disc_t = tj >= 0
+        good[disc_t] &= self.in_cone(tj[disc_t], th_j[disc_t])
+        sel = np.nonzero(good)[0]
+        free = self._free(pi_[sel], pj[sel])
+        sel = sel[free]
+        length = np.sqrt(np.maximum(dist[sel] ** 2 - k[sel] ** 2, 0.0))
+        return th_i[sel], tj[sel], oj[sel], th_j[sel], length, pi_[sel], pj[sel]
+
+    def departures(self, j: int, o: int) -> tuple[Vec, ...]:
+        key = (j, o)
+        got = self.deps.get(key)
+        if got is None:
+            got = self.legs(self.c[j], float(self.r[j]), o, j)
+            self.deps[key] = got
+        return got
+
+    def arc(self, j: int, o: int, th_a: float, th_d: Vec) -> Vec:
+        """Arc angle from arrival ``th_a`` to each departure along disc j turning o; inf
+        where the arc would leave the normal cone."""
+        if self.span[j] >= TWO_PI - 1e-12:
+            return np.asarray(np.mod(o * (th_d - th_a), TWO_PI))
+        phi, span = self.phi[j], self.span[j]
+        pa = _cone_pos(th_a - phi, span)
+        pd = _cone_pos(th_d - phi, span)
+        out = o * (pd - pa)
+        return np.asarray(np.where(out >= -1e-12, np.maximum(out, 0.0), np.inf))
+
+    def solve(self, deadline: float, work_cap: int) -> tuple[float, list[Vec], list[int]] | None:
+        """A* from start to goal; (length, polyline, contact discs) or None if cut off."""
+        start, goal = self.start, self.goal
+        heap: list[tuple[float, float, int]] = []
+        nodes: list[
+            tuple[int, int, float, Vec, Vec, int]
+        ] = []  # disc, turn, angle, dep, arr, parent
+        best: dict[tuple[int, int, int], float] = {}
+        seq = 0
+
+        def push(g: float, j: int, o: int, th: float, dep: Vec, arr: Vec, parent: int) -> None:
+            nonlocal seq
+            key = (j, o, round(th * 1e9)) if j >= 0 else (-1, 0, 0)
+            if best.get(key, math.inf) <= g + 1e-12:
+                return
+            best[key] = g
+            nodes.append((j, o, th, dep, arr, parent))
+            h = float(np.hypot(*(arr - goal)))
+            heapq.heappush(heap, (g + h, g, len(nodes) - 1))
+            seq += 1
+
+        def expand(g: float, legs: tuple[Vec, ...], arcs: Vec, rj: float, parent: int) -> None:
+            _, tj, oj, th_j, length, p_dep, p_arr = legs
+            total = g + rj * arcs + length
+            for k in np.nonzero(np.isfinite(total))[0]:
+                push(
+                    float(total[k]),
+                    int(tj[k]),
+                    int(oj[k]),
+                    float(th_j[k]),
+                    p_dep[k],
+                    p_arr[k],
+                    parent,
+                )
+
+        root = self.legs(start, 0.0, 1, -1)
+        expand(0.0, root, np.zeros(len(root[0])), 0.0, -1)
+        while heap:
+            if time.monotonic() > deadline or self.work > work_cap:
+                return None
+            _, g, idx = heapq.heappop(heap)
+            j, o, th, _, _, _ = nodes[idx]
+            key = (j, o, round(th * 1e9)) if j >= 0 else (-1, 0, 0)
+            if best.get(key, math.inf) < g - 1e-12:
+                continue
+            if j < 0:
+                return g, *self._unwind(idx, nodes)
+            legs = self.departures(j, o)
+            arcs = self.arc(j, o, th, legs[0])
+            expand(g, legs, arcs, float(self.r[j]), idx)
+        return math.inf, [], []
+
+    def _unwind(
+        self, idx: int, nodes: list[tuple[int, int, float, Vec, Vec, int]]
+    ) -> tuple[list[Vec], list[int]]:
+        chain = []
+        while idx >= 0:
+            chain.append(idx)
+            idx = nodes[idx][5]
+        chain.reverse()
+        pts: list[Vec] = [self.start.copy()]
+        contacts: list[int] = []
+        for a, b in itertools.pairwise(chain):
+            j, o, th_a = nodes[a][0], nodes[a][1], nodes[a][2]
+            pts.append(nodes[a][4])
+            # Sample the arc on disc j from the arrival to the next leg's departure.
+            dep = nodes[b][3]
+            cj, rj = self.c[j], float(self.r[j])
+            th_d = math.atan2(dep[1] - cj[1], dep[0] - cj[0])
+            sweep = float(self.arc(j, o, th_a, np.array([th_d]))[0])
+            if math.isfinite(sweep) and sweep > 1e-9:
+                steps = max(1, math.ceil(sweep / math.radians(10)))
+                for s in range(1, steps):
+                    t = th_a + o * sweep * s / steps
+                    pts.append(cj + rj * np.array([math.cos(t), math.sin(t)]))
+            pts.append(dep)
+            contacts.append(int(self.discs[j]))
+        pts.append(self.goal.copy())
+        return pts, contacts
+
+
+def _cone_pos(rel: Vec | float, span: float) -> Vec:
+    """Position in a normal cone of ``span``; angles just below its start map slightly < 0."""
+    x = np.mod(rel, TWO_PI)
+    return np.asarray(np.where(x > span + 0.5 * (TWO_PI - span), x - TWO_PI, x))
+
+
+def poly_length_bound(
+    world: PolyWorld, start: Vec, goal: Vec, deadline: float, work: int = 400_000
+) -> PolyBound:
+    """Shortest-path length among the rounded obstacles (lazy; a lower bound at any stop)."""
+    active = np.zeros(world.groups, bool)
+    hit = world.hits(start[None, :], goal[None, :], world.rho_lb + NEIGHBOURS)
+    active[world.group[hit]] = True
+    if world.ring_group >= 0:
+        active[world.ring_group] = True
+    best = PolyBound(float(np.hypot(*(goal - start))), True, False, [start, goal])
+    spent = 0
+    rounds = 0
+    while True:
+        rounds += 1
+        graph = _Tangents(world, start, goal, active)
+        got = graph.solve(deadline, work - spent)
+        spent += graph.work
+        if got is None:
+            best.rounds = rounds
+            return best
+        length, pts, contacts = got
+        if not math.isfinite(length):
+            return PolyBound(math.inf, False, True, [], [], int(active.sum()), rounds)
+        best = PolyBound(
+            max(length, best.length), True, False, pts, contacts, int(active.sum()), rounds
+        )
+        arr = np.asarray(pts)
+        blocked = world.hits(arr[:-1], arr[1:], world.rho_lb)
+        new = ~active[world.group[blocked]]
+        if not new.any():
+            best.exact = True
+            return best
+        near = world.hits(arr[:-1], arr[1:], world.rho_lb + NEIGHBOURS)
+        active[world.group[blocked]] = True
+        active[world.group[near]] = True
+
+
+def poly_enclosure(
+    world: PolyWorld, start: Vec, goal: Vec, deadline: float
+) -> tuple[str, list[int]] | None:
+    """("goal" | "start", enclosing groups) when a grid certificate shows no path, else None."""
+    from scipy import ndimage
+
+    rho = float(world.rho_lb.min()) if world.n else 0.0
+    size = float(np.max(world.search_hi - world.search_lo))
+    for name, p, other in (("goal", goal, start), ("start", start, goal)):
+        half = 8.0
+        while time.monotonic() < deadline:
+            half *= 2.0
+            cs = max(0.5 * rho, 2.0 * half / 400.0) if rho > 0 else 2.0 * half / 400.0
+            lo = np.maximum(p - half, world.search_lo)
+            hi = np.minimum(p + half, world.search_hi)
+            if world.box is not None:
+                lo, hi = np.maximum(lo, world.box[0]), np.minimum(hi, world.box[1])
+            shape = np.maximum(1, np.ceil((hi - lo) / cs).astype(int))
+            owner = _blocked_cells(world, lo, cs, shape)
+            free = owner < 0
+            cell = np.minimum(((p - lo) / cs).astype(int), shape - 1)
+            if not free[cell[0], cell[1]]:
+                break
+            lab, _ = ndimage.label(free, structure=np.ones((3, 3), int))
+            comp = lab == lab[cell[0], cell[1]]
+            oc = np.minimum(((other - lo) / cs).astype(int), shape - 1)
+            in_win = bool(np.all(other >= lo) and np.all(other <= hi))
+            if in_win and comp[oc[0], oc[1]]:
+                break  # same component: nothing to prove here
+            # Touching a window edge that is not the workspace edge: look wider.
+            open_edge = False
+            wlo = world.box[0] if world.box is not None else world.search_lo
+            whi = world.box[1] if world.box is not None else world.search_hi
+            if lo[0] > wlo[0] + 1e-9 and comp[0, :].any():
+                open_edge = True
+            if hi[0] < whi[0] - 1e-9 and comp[-1, :].any():
+                open_edge = True
+            if lo[1] > wlo[1] + 1e-9 and comp[:, 0].any():
+                open_edge = True
+            if hi[1] < whi[1] - 1e-9 and comp[:, -1].any():
+                open_edge = True
+            if not open_edge:
+                ring = ndimage.binary_dilation(comp, structure=np.ones((3, 3), bool)) & ~free
+                groups = sorted({int(g) for g in np.unique(owner[ring]) if g >= 0})
+                return name, groups
+            if half > size:
+                break
+    return None
+
+
+def _blocked_cells(world: PolyWorld, lo: Vec, cs: float, shape: Vec) -> Vec:
+    """Per cell: a group whose inflated obstacle contains the whole cell, else -1."""
+    nx, ny = int(shape[0]), int(shape[1])
+    owner = np.full((nx, ny), -1, int)
+    hd = cs * math.sqrt(0.5)
+    hi = lo + shape * cs
+    if not world.n:
+        return owner
+    # Capsules near the window.
+    cmin = np.minimum(world.a, world.b) - world.rho_lb[:, None]
+    cmax = np.maximum(world.a, world.b) + world.rho_lb[:, None]
+    near = np.nonzero(np.all(cmax >= lo, axis=1) & np.all(cmin <= hi, axis=1))[0]
+    for k in near:
+        rr = float(world.rho_lb[k]) - hd
+        if rr <= 0:
+            continue
+        i0 = np.clip(np.floor((cmin[k] - lo) / cs).astype(int), 0, [nx - 1, ny - 1])
+        i1 = np.clip(np.floor((cmax[k] - lo) / cs).astype(int), 0, [nx - 1, ny - 1])
+        gx, gy = np.meshgrid(
+            np.arange(i0[0], i1[0] + 1), np.arange(i0[1], i1[1] + 1), indexing="ij"
+        )
+        pts = np.stack([lo[0] + (gx.ravel() + 0.5) * cs, lo[1] + (gy.ravel() + 0.5) * cs], axis=1)
+        a, b = world.a[k], world.b[k]
+        d = b - a
+        dd = float(d @ d)
+        t = np.clip((pts - a) @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(pts))
+        dist = np.hypot(*(pts - (a + t[:, None] * d)).T)
+        inside = dist < rr
+        owner[gx.ravel()[inside], gy.ravel()[inside]] = int(world.group[k])
+    # Polygon interiors (and the outside of the workspace ring): even-odd on cell centres
+    # farther than half a cell diagonal from the boundary.
+    for g in np.unique(world.group[near]):
+        caps = np.nonzero(world.group == g)[0]
+        if len(caps) < 3 or np.any(np.all(world.a[caps] == world.b[caps], axis=1)):
+            continue  # circles and corridors have no interior
+        if int(g) != world.ring_group and not _is_ring(world, caps):
+            continue
+        gmin = world.a[caps].min(axis=0)
+        gmax = world.a[caps].max(axis=0)
+        outside_ring = int(g) == world.ring_group
+        if outside_ring:
+            i0, i1 = np.zeros(2, int), np.array([nx - 1, ny - 1])
+        else:
+            i0 = np.clip(np.floor((gmin - lo) / cs).astype(int), 0, [nx - 1, ny - 1])
+            i1 = np.clip(np.floor((gmax - lo) / cs).astype(int), 0, [nx - 1, ny - 1])
+            if np.any(gmax < lo) or np.any(gmin > hi):
+                continue
+        gx, gy = np.meshgrid(
+            np.arange(i0[0], i1[0] + 1), np.arange(i0[1], i1[1] + 1), indexing="ij"
+        )
+        pts = np.stack([lo[0] + (gx.ravel() + 0.5) * cs, lo[1] + (gy.ravel() + 0.5) * cs], axis=1)
+        a, b = world.a[caps], world.b[caps]
+        par = np.zeros(len(pts), bool)
+        dmin = np.full(len(pts), np.inf)
+        for e in range(len(caps)):
+            y1, y2 = a[e, 1], b[e, 1]
+            straddle = (y1 > pts[:, 1]) != (y2 > pts[:, 1])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                xc = a[e, 0] + (pts[:, 1] - y1) / (y2 - y1) * (b[e, 0] - a[e, 0])
+            par ^= straddle & (pts[:, 0] < xc)
+            d = b[e] - a[e]
+            dd = float(d @ d)
+            t = np.clip((pts - a[e]) @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(pts))
+            dmin = np.minimum(dmin, np.hypot(*(pts - (a[e] + t[:, None] * d)).T))
+        inside = (~par if outside_ring else par) & (dmin > hd + 1e-9)
+        owner[gx.ravel()[inside], gy.ravel()[inside]] = int(g)
+    return owner
+
+
+def _is_ring(world: PolyWorld, caps: Vec) -> bool:
+    """Whether a group's capsules form a closed ring (a polygon, not a corridor)."""
+    return bool(np.allclose(world.b[caps], np.roll(world.a[caps], -1, axis=0)))

@@ -1,0 +1,311 @@
+"""The ``optimal`` planner on maps with polygons, corridors or a polygon workspace (2D).
+
+1. Proofs: start/goal checks, then the grid enclosure certificate of
+   :func:`~mavmission.planning.polybound.poly_enclosure` (names the enclosing obstacles).
+2. The exact shortest path among the rounded obstacles (lazy tangent graph): the length
+   bound, and the guide whose contact discs seed the line set.
+3. Lines: a locally optimal leg is pinned by two contacts, so it lies on a tangent from the
+   start or the goal to a disc, or on a common tangent of two discs (discs at convex
+   corners, inside their normal cones; circles; corridor points). From every source (start,
+   goal, the guides' contact discs) a fan of tangent rays finds the directions that are free
+   far enough; each candidate line is then cut to its exact free run (grid walk over the
+   capsules, see :mod:`mavmission.planning.polyworld`).
+4. :func:`~mavmission.planning.lanes.lane_search` (exact for the line set) finds the
+   cheapest few-turn route over the runs; its result becomes a second guide and the line set
+   grows once; the winner is polished by the local optimisation of the circle planner
+   (drop, merge and slide vertices while every segment stays free).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from mavmission.planning.lanes import LineSet, best_lines, lane_search, prune_lines
+from mavmission.planning.polybound import poly_enclosure, poly_length_bound
+from mavmission.planning.polyworld import PolyWorld
+from mavmission.planning.problem import PlanResult, PlanStatus, Problem
+
+Vec = np.ndarray[Any, Any]
+Done = Callable[..., PlanResult]
+
+__all__ = ["plan_polygons"]
+
+#: Lines are kept this far (metres) from the discs they are tangent to, beyond the margin.
+TANGENT_PAD = 1e-7
+#: Directions per side in a source's tangent fan.
+FAN_BINS = 1024
+#: Contact discs (within ``CONTACT`` m of a guide) that start lines, at most.
+SOURCES = 60
+CONTACT = 0.3
+#: More sources within ``BAND`` m of a guide on large maps.
+BAND = 1.5
+BAND_SOURCES = 120
+#: Interior lines kept for the lane search (the longest runs), start/goal lines always kept.
+MAX_LINES = 1600
+#: Tangent lines around each contact disc (every ``ARC_STEP_DEG`` within its cone), so that
+#: a guide's arcs can always be followed by a few circumscribed corners.
+ARC_STEP_DEG = 15.0
+
+
+def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
+    t0 = time.monotonic()
+    world = PolyWorld(problem)
+    start = np.asarray(problem.start, float)
+    goal = np.asarray(problem.goal, float)
+    tc = float(problem.turn_cost)
+    for name, p in (("start", start), ("goal", goal)):
+        if not world.in_box_many(p[None, :])[0]:
+            return done(PlanStatus.NO_PATH, None, math.inf, f"{name} is outside the bounds")
+        if not problem.check([tuple(p), tuple(p)]).ok:
+            why = problem.check([tuple(p), tuple(p)]).reason
+            return done(PlanStatus.NO_PATH, None, math.inf, f"{name} is not free: {why}")
+    straight = float(np.hypot(*(goal - start)))
+    if world.segment_free(start, goal):
+        return done(PlanStatus.SOLVED, [start, goal], straight, "the straight line is free")
+    if not world.point_ok(start) or not world.point_ok(goal):
+        return done(
+            PlanStatus.EXHAUSTED,
+            None,
+            0.0,
+            "start or goal is closer to an obstacle than the planning margin",
+        )
+    budget = max(0.05, deadline - t0)
+    enc = poly_enclosure(world, start, goal, min(deadline, t0 + 0.25 * budget))
+    if enc is not None:
+        side, groups = enc
+        names = ", ".join(world.labels[g] for g in groups[:12])
+        more = f" and {len(groups) - 12} more" if len(groups) > 12 else ""
+        return done(
+            PlanStatus.NO_PATH,
+            None,
+            math.inf,
+            f"{side} is enclosed by obstacles {names}{more}",
+            certificate="enclosure",
+        )
+    lb = poly_length_bound(world, start, goal, min(deadline, time.monotonic() + 0.4 * budget))
+    if not lb.feasible:
+        return done(
+            PlanStatus.NO_PATH,
+            None,
+            math.inf,
+            f"the {lb.groups} obstacles near the straight line leave no way from start to goal",
+            certificate="relaxation",
+        )
+    lower = lb.length + tc
+    guide = [np.asarray(q, float) for q in lb.points]
+    stats: dict[str, Any] = {
+        "length_bound": lb.length,
+        "length_bound_exact": lb.exact,
+        "relaxation_groups": lb.groups,
+        "bound_rounds": lb.rounds,
+    }
+    best: list[Vec] | None = None
+    best_cost = math.inf
+    fallback = _circumscribed(world, guide, lb.contacts)
+    if fallback is not None:
+        best, best_cost = fallback, _cost(fallback, tc)
+    seen: set[int] = set()
+    guides = [guide]
+    big = world.nd > 2000
+    for _round in range(2):
+        if time.monotonic() > deadline:
+            break
+        sources = _sources(world, guides, seen, big)
+        if not len(sources) and _round:
+            break
+        seen.update(int(s) for s in sources)
+        lines = _line_set(world, start, goal, np.array(sorted(seen), int))
+        lines = best_lines(lines, MAX_LINES)
+        lines = prune_lines(lines, start, goal, best_cost, tc)
+        path = lane_search(lines, start, goal, tc, best_cost)
+        if path is None or not world.path_free(path):
+            break
+        path = _polish(path, world, tc, deadline)
+        c = _cost(path, tc)
+        if c < best_cost - 1e-9:
+            best, best_cost = path, c
+        if best is not None:
+            guides = [best]
+    if best is not None and len(best) > 2:
+        best = _polish(best, world, tc, deadline, fine=True)
+        best_cost = _cost(best, tc)
+    stats["lines_sources"] = len(seen)
+    if best is None:
+        status = PlanStatus.TIMEOUT if time.monotonic() >= deadline else PlanStatus.EXHAUSTED
+        return done(status, None, lower, "no path found", **stats)
+    status = PlanStatus.SOLVED if time.monotonic() < deadline else PlanStatus.TIMEOUT
+    return done(status, best, lower, f"certified gap {best_cost / lower:.3f}", **stats)
+
+
+def _cost(path: list[Vec], tc: float) -> float:
+    return float(
+        sum(np.hypot(*(b - a)) for a, b in itertools.pairwise(path)) + tc * max(0, len(path) - 2)
+    )
+
+
+def _polish(
+    path: list[Vec], world: PolyWorld, tc: float, deadline: float, fine: bool = False
+) -> list[Vec]:
+    from mavmission.planning.optimal import refine_path
+
+    if fine:
+        ref = refine_path(path, world, tc, None, deadline, rounds=2, min_step=1e-7)
+    else:
+        ref = refine_path(path, world, tc, None, deadline)
+    if world.path_free(ref) and _cost(ref, tc) < _cost(path, tc):
+        return ref
+    return path
+
+
+def _sources(world: PolyWorld, guides: list[list[Vec]], seen: set[int], big: bool) -> Vec:
+    """Discs within CONTACT (and on big maps BAND) of the guides, spread along them."""
+    out: list[int] = []
+    for path in guides:
+        dist, pos = _disc_gaps(world, path)
+        for tol, count in ((CONTACT, SOURCES), *(((BAND, BAND_SOURCES),) if big else ())):
+            hit = np.nonzero(dist < tol)[0]
+            hit = hit[~np.isin(hit, list(seen))] if seen else hit
+            hit = hit[np.argsort(pos[hit], kind="stable")]
+            if len(hit) > count:
+                hit = hit[np.linspace(0, len(hit) - 1, count).round().astype(int)]
+            out.extend(int(h) for h in hit)
+    return np.unique(np.asarray(out, int))
+
+
+def _disc_gaps(world: PolyWorld, path: list[Vec]) -> tuple[Vec, Vec]:
+    """Per disc: clearance (distance - radius) to the polyline, and the arc length of its
+    nearest point along it."""
+    best = np.full(world.nd, np.inf)
+    pos = np.zeros(world.nd)
+    run = 0.0
+    for a, b in itertools.pairwise(path):
+        d = b - a
+        dd = float(d @ d)
+        rel = world.dc - a
+        t = np.clip(rel @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(world.nd)
+        gap = np.hypot(*(rel - t[:, None] * d).T) - world.dr
+        closer = gap < best
+        best = np.where(closer, gap, best)
+        pos = np.where(closer, run + t * math.sqrt(dd), pos)
+        run += math.sqrt(dd)
+    return best, pos
+
+
+def _line_set(world: PolyWorld, start: Vec, goal: Vec, sources: Vec) -> LineSet:
+    parts = [_source_lines(world, start, 0.0, -1, 0), _source_lines(world, goal, 0.0, -1, 1)]
+    for i in sources:
+        parts.append(_source_lines(world, world.dc[i], float(world.dr[i]), int(i), 2))
+        parts.append(_arc_lines(world, int(i)))
+    return LineSet.concat(parts)
+
+
+def _tangent_radius(world: PolyWorld, r: Vec | float) -> Vec:
+    return np.asarray(np.asarray(r, float) + world.margin + TANGENT_PAD)
+
+
+def _source_lines(world: PolyWorld, ci: Vec, ri: float, i: int, kind: int) -> LineSet:
+    """Free tangent lines from a point (``ri = 0``) or from disc ``i`` to every disc."""
+    if not world.nd:
+        return LineSet.empty()
+    rs = float(_tangent_radius(world, ri)) if ri > 0 else 0.0
+    rj = _tangent_radius(world, world.dr)
+    step = 2 * math.pi / FAN_BINS
+    theta = step * np.arange(FAN_BINS)
+    dirs = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    nrm = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
+    turns = (1, -1) if rs > 0 else (1,)
+    fan: dict[int, Vec] = {}
+    for oi in turns:
+        origin = ci[None, :] - (oi * rs) * nrm
+        fan[oi] = world.free_length(origin, dirs, np.inf)
+    P, U = [], []
+    m = world.nd
+    for oi in turns:
+        for oj in (1, -1):
+            cj = world.dc
+            delta = cj - ci
+            dist = np.hypot(delta[:, 0], delta[:, 1])
+            k = oj * rj - oi * rs
+            ok = dist > np.abs(k) + 1e-9
+            if 0 <= i < m:
+                ok[i] = False
+            j = np.nonzero(ok)[0]
+            gamma = np.arctan2(delta[j, 1], delta[j, 0]) - np.arcsin(k[j] / dist[j])
+            n = np.stack([-np.sin(gamma), np.cos(gamma)], axis=1)
+            th_j = np.arctan2(-oj * n[:, 1], -oj * n[:, 0])
+            good = _in_cone(world, j, th_j)
+            if rs > 0:
+                th_i = np.arctan2(-oi * n[:, 1], -oi * n[:, 0])
+                good &= _in_cone(world, np.full(len(j), i), th_i)
+            length = np.sqrt(np.maximum(dist[j] ** 2 - k[j] ** 2, 0.0))
+            g = np.mod(gamma, 2 * math.pi)
+            b0 = np.floor(g / step).astype(int) % FAN_BINS
+            b1 = (b0 + 1) % FAN_BINS
+            reach = np.maximum(fan[oi][b0], fan[oi][b1])
+            tol = np.sqrt(2.0 * rj[j] * length * step) + length * step + 1e-6
+            good &= reach >= length - tol
+            s = np.nonzero(good)[0]
+            P.append(ci[None, :] - (oi * rs) * n[s])
+            U.append(np.stack([np.cos(gamma[s]), np.sin(gamma[s])], axis=1))
+    p = np.concatenate(P) if P else np.zeros((0, 2))
+    u = np.concatenate(U) if U else np.zeros((0, 2))
+    return _runs(world, p, u, kind)
+
+
+def _runs(world: PolyWorld, p: Vec, u: Vec, kind: int) -> LineSet:
+    """Each line's exact free run around ``p`` (dropped when ``p`` itself is blocked)."""
+    if not len(p):
+        return LineSet.empty()
+    fwd = world.free_length(p, u, np.inf)
+    back = world.free_length(p, -u, np.inf)
+    good = (fwd > 1e-9) & (back > 1e-9) if kind == 2 else world.points_ok(p)
+    lo = -back + 1e-9
+    hi = fwd - 1e-9
+    good &= hi > lo
+    return LineSet(p[good], u[good], np.full(int(good.sum()), kind), lo[good], hi[good])
+
+
+def _arc_lines(world: PolyWorld, i: int) -> LineSet:
+    """Tangent lines of disc ``i`` every ARC_STEP_DEG inside its normal cone."""
+    span = float(world.dspan[i])
+    k = max(2, math.ceil(math.degrees(span) / ARC_STEP_DEG) + 1)
+    ang = world.dphi[i] + np.linspace(0.0, span, k, endpoint=span < 2 * math.pi - 1e-9)
+    nrm = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    p = world.dc[i] + float(_tangent_radius(world, world.dr[i])) * nrm
+    u = np.stack([-nrm[:, 1], nrm[:, 0]], axis=1)
+    return _runs(world, p, u, 2)
+
+
+def _in_cone(world: PolyWorld, j: Vec, th: Vec) -> Vec:
+    span = world.dspan[j]
+    rel = np.mod(th - world.dphi[j], 2 * math.pi)
+    return np.asarray((span >= 2 * math.pi - 1e-12) | (rel <= span + 1e-9))
+
+
+def _circumscribed(world: PolyWorld, pts: list[Vec], contacts: list[int]) -> list[Vec] | None:
+    """The shortest path with each arc replaced by corners just outside its disc, if free.
+
+    The relaxed path's points on disc arcs are pushed out to the tangent radius (over the
+    chord's sagitta), consecutive legs then meet at circumscribed corners."""
+    if len(pts) < 3:
+        return None
+    out = [pts[0]]
+    for q in pts[1:-1]:
+        d = world.dc - q
+        dist = np.hypot(d[:, 0], d[:, 1])
+        j = int(np.argmin(dist - world.dr))
+        c, r = world.dc[j], float(_tangent_radius(world, world.dr[j]))
+        v = q - c
+        nv = float(np.hypot(*v))
+        if nv <= 0:
+            return None
+        # 10-degree arc samples: a corner at r / cos(5 deg) clears the disc.
+        out.append(c + v / nv * (r / math.cos(math.radians(5.5)) + 1e-6))
+    out.append(pts[-1])
+    return out if world.path_free(out) else None

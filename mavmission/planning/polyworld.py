@@ -1,0 +1,523 @@
+"""The polygon world for the planners: capsules that block, discs that paths bend around.
+
+An inflated polygon (exact Minkowski sum with a disc of radius r) is its interior plus a
+*capsule* (a segment grown by r) per edge. A path that starts outside a polygon can only get
+inside by crossing an edge, i.e. by passing through a capsule, so for paths grown from the
+start or the goal the capsules are all the collision geometry needed: circles are capsules
+of zero length, corridor segments capsules of their half-width, the workspace ring's edges
+capsules of r (its outside is reached only across them). The interior never needs a test.
+
+Locally shortest and locally cheapest legs are tangent to the rounded corners, i.e. to the
+discs of radius r at *convex* polygon vertices (tangent points inside the vertex's normal
+cone), to the circles, to the discs at corridor points and at the ring's reflex vertices.
+Those are the ``discs``.
+
+Every query is one vectorised grid walk (Amanatides-Woo) over many rays at once: a ray
+visits the cells it crosses in order, and only the capsules registered in those cells are
+tested, exactly (closest-point distance against the capsule radius). It stops at the first
+hit, so a blocked ray costs a few cells whatever the map size.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from mavmission.planning.problem import PLANNING_MARGIN_M, Problem
+
+Vec = np.ndarray[Any, Any]
+
+__all__ = ["LB_SHRINK", "PolyWorld"]
+
+#: The lower bound and the no-path proofs use obstacles shrunk by this much (metres), so that
+#: rounding can only weaken a bound or withhold a proof, never fake one.
+LB_SHRINK = 1e-7
+#: Capsules are registered in the grid this much wider, so that queries may ask about a
+#: neighbourhood of up to this size (metres) around a path.
+REGISTER_PAD = 1.0
+#: Segments whose bounding box covers at most this many grid cells are checked densely.
+DENSE_CELLS = 48
+
+
+class PolyWorld:
+    """Capsules (blockers), discs (tangent targets), groups (obstacles as the user wrote them)."""
+
+    def __init__(self, problem: Problem, margin: float = PLANNING_MARGIN_M) -> None:
+        r = float(problem.inflation)
+        self.margin = margin
+        pa: list[Vec] = []
+        pb: list[Vec] = []
+        prad: list[Vec] = []
+        pgrp: list[Vec] = []
+        dc: list[Vec] = []
+        drad: list[Vec] = []
+        dphi: list[Vec] = []
+        dspan: list[Vec] = []
+        dgrp: list[Vec] = []
+        labels: list[str] = []
+        g = 0
+        centers = np.asarray(problem.centers, float).reshape(-1, 2)
+        radii = np.asarray(problem.radii, float).reshape(-1)
+        for k in range(len(radii)):
+            c = centers[k : k + 1]
+            pa.append(c)
+            pb.append(c)
+            prad.append(radii[k : k + 1])
+            pgrp.append(np.array([g]))
+            dc.append(c)
+            drad.append(radii[k : k + 1])
+            dphi.append(np.zeros(1))
+            dspan.append(np.full(1, 2 * math.pi))
+            dgrp.append(np.array([g]))
+            labels.append(problem.label(k))
+            g += 1
+        for k, poly in enumerate(problem.polygons):
+            v = np.asarray(poly, float).reshape(-1, 2)
+            self._ring(v, r, g, pa, pb, prad, pgrp, dc, drad, dphi, dspan, dgrp, outside=True)
+            labels.append(
+                problem.polygon_labels[k] if k < len(problem.polygon_labels) else f"polygon {k}"
+            )
+            g += 1
+        for k, line in enumerate(problem.corridors):
+            v = np.asarray(line, float).reshape(-1, 2)
+            w = float(problem.corridor_widths[k])
+            if len(v) == 1:
+                v = np.vstack([v, v])
+            pa.append(v[:-1])
+            pb.append(v[1:])
+            prad.append(np.full(len(v) - 1, w))
+            pgrp.append(np.full(len(v) - 1, g))
+            dc.append(v)
+            drad.append(np.full(len(v), w))
+            dphi.append(np.zeros(len(v)))
+            dspan.append(np.full(len(v), 2 * math.pi))
+            dgrp.append(np.full(len(v), g))
+            labels.append(
+                problem.corridor_labels[k] if k < len(problem.corridor_labels) else f"corridor {k}"
+            )
+            g += 1
+        self.ring_group = -1
+        if problem.workspace is not None:
+            v = np.asarray(problem.workspace, float).reshape(-1, 2)
+            self._ring(v, r, g, pa, pb, prad, pgrp, dc, drad, dphi, dspan, dgrp, outside=False)
+            labels.append("the workspace boundary (bounds.polygon)")
+            self.ring_group = g
+            g += 1
+        self.groups = g
+        self.labels = labels
+
+        def cat(parts: list[Vec], shape: tuple[int, ...], dtype: Any = float) -> Vec:
+            return np.concatenate(parts) if parts else np.zeros(shape, dtype)
+
+        #: Capsules: segment a-b, base radius (inflated, no margin), owning group.
+        self.a = cat(pa, (0, 2))
+        self.b = cat(pb, (0, 2))
+        self.base = cat(prad, (0,))
+        self.group = cat(pgrp, (0,), int)
+        self.rho = self.base + margin
+        self.rho_lb = np.maximum(self.base - LB_SHRINK, 0.0)
+        #: Discs: centre, base radius, normal cone (start angle, ccw span), owning group.
+        self.dc = cat(dc, (0, 2))
+        self.dr = cat(drad, (0,))
+        self.dphi = cat(dphi, (0,))
+        self.dspan = cat(dspan, (0,))
+        self.dgroup = cat(dgrp, (0,), int)
+        self.n = len(self.base)
+        self.nd = len(self.dr)
+        # Workspace: box (no margin, a vertex on it is valid) and the search box.
+        lo = np.minimum(problem.start, problem.goal).astype(float)
+        hi = np.maximum(problem.start, problem.goal).astype(float)
+        if self.n:
+            lo = np.minimum(lo, np.minimum(self.a, self.b).min(axis=0) - self.base.max())
+            hi = np.maximum(hi, np.maximum(self.a, self.b).max(axis=0) + self.base.max())
+        pad = 0.05 * float(np.max(hi - lo)) + 1.0
+        lo, hi = lo - pad, hi + pad
+        self.box: tuple[Vec, Vec] | None = None
+        if problem.bounds is not None:
+            blo = np.asarray(problem.bounds[0], float)
+            bhi = np.asarray(problem.bounds[1], float)
+            self.box = (blo, bhi)
+            lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
+        self.search_lo = lo
+        self.search_hi = hi
+        self._build_grid()
+
+    @staticmethod
+    def _ring(
+        v: Vec,
+        r: float,
+        g: int,
+        pa: list[Vec],
+        pb: list[Vec],
+        prad: list[Vec],
+        pgrp: list[Vec],
+        dc: list[Vec],
+        drad: list[Vec],
+        dphi: list[Vec],
+        dspan: list[Vec],
+        dgrp: list[Vec],
+        outside: bool,
+    ) -> None:
+        """Capsules for a closed CCW ring's edges; discs at the corners the free space wraps
+        (convex vertices of a polygon obstacle, reflex vertices of the workspace ring)."""
+        nxt = np.roll(v, -1, axis=0)
+        prv = np.roll(v, 1, axis=0)
+        pa.append(v)
+        pb.append(nxt)
+        prad.append(np.full(len(v), r))
+        pgrp.append(np.full(len(v), g))
+        e_in = v - prv
+        e_out = nxt - v
+        cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
+        # Outward normals of a CCW ring: (dy, -dx). For the free space inside a ring, the
+        # obstacle is outside: its outward normals point inwards.
+        sgn = 1.0 if outside else -1.0
+        n_in = sgn * np.stack([e_in[:, 1], -e_in[:, 0]], axis=1)
+        n_out = sgn * np.stack([e_out[:, 1], -e_out[:, 0]], axis=1)
+        corner = cross > 1e-12 if outside else cross < -1e-12
+        if r <= 0 or not corner.any():
+            return
+        a1 = np.arctan2(n_in[:, 1], n_in[:, 0])
+        a2 = np.arctan2(n_out[:, 1], n_out[:, 0])
+        span = np.mod(a2 - a1, 2 * math.pi) if outside else np.mod(a1 - a2, 2 * math.pi)
+        start = a1 if outside else a2
+        k = np.nonzero(corner)[0]
+        dc.append(v[k])
+        drad.append(np.full(len(k), r))
+        dphi.append(start[k])
+        dspan.append(span[k])
+        dgrp.append(np.full(len(k), g))
+
+    # ------------------------------------------------------------------ grid
+
+    def _build_grid(self) -> None:
+        lo, hi = self.search_lo, self.search_hi
+        size = float(np.max(hi - lo))
+        if self.n:
+            ext = np.hypot(*(self.b - self.a).T) + 2 * self.base
+            cs = 2.0 * float(np.median(ext)) + 2 * REGISTER_PAD
+        else:
+            cs = size
+        cs = float(np.clip(cs, size / 1024.0, max(size / 8.0, 1e-6)))
+        self.cs = cs
+        self.glo = lo - 1e-9
+        self.nx = max(1, math.ceil((hi[0] - lo[0]) / cs) + 1)
+        self.ny = max(1, math.ceil((hi[1] - lo[1]) / cs) + 1)
+        if not self.n:
+            self.cell_start = np.zeros(self.nx * self.ny + 1, int)
+            self.cell_items = np.zeros(0, int)
+            return
+        grow = self.rho[:, None] + REGISTER_PAD
+        blo = np.minimum(self.a, self.b) - grow
+        bhi = np.maximum(self.a, self.b) + grow
+        i0 = np.clip(np.floor((blo - self.glo) / cs).astype(int), 0, [self.nx - 1, self.ny - 1])
+        i1 = np.clip(np.floor((bhi - self.glo) / cs).astype(int), 0, [self.nx - 1, self.ny - 1])
+        wx = i1[:, 0] - i0[:, 0] + 1
+        wy = i1[:, 1] - i0[:, 1] + 1
+        cnt = wx * wy
+        item = np.repeat(np.arange(self.n), cnt)
+        off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        cx = i0[item, 0] + off // wy[item]
+        cy = i0[item, 1] + off % wy[item]
+        cell = cx * self.ny + cy
+        order = np.argsort(cell, kind="stable")
+        self.cell_items = item[order]
+        self.cell_start = np.searchsorted(cell[order], np.arange(self.nx * self.ny + 1))
+
+    # ------------------------------------------------------------------ rays
+
+    def free_length(
+        self,
+        p: Vec,
+        u: Vec,
+        tmax: Vec | float,
+        *,
+        rho: Vec | None = None,
+        active: Vec | None = None,
+    ) -> Vec:
+        """Exact free distance along each ray ``p + t u`` (unit ``u``), capped at ``tmax`` and
+        at the workspace box: the first t within ``rho`` (default: planning radius) of a
+        capsule; 0 when ``p`` itself is too close. ``active``: only those capsules count."""
+        p = np.asarray(p, float).reshape(-1, 2)
+        u = np.asarray(u, float).reshape(-1, 2)
+        m = len(p)
+        best = np.broadcast_to(np.asarray(tmax, float), (m,)).copy()
+        best = np.asarray(np.minimum(best, self._box_exit(p, u)))
+        if not self.n or not m:
+            return best
+        rho_all = self.rho if rho is None else rho
+        glo, cs = self.glo, self.cs
+        cell = np.floor((p - glo) / cs).astype(int)
+        inside = (cell[:, 0] >= 0) & (cell[:, 0] < self.nx) & (cell[:, 1] >= 0)
+        inside &= cell[:, 1] < self.ny
+        if not inside.all():
+            # Outside the indexed area only the box can matter (no capsule reaches there);
+            # rays starting out there are not used by the planners.
+            best[~inside] = 0.0
+        step = np.where(u > 0, 1, np.where(u < 0, -1, 0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tdelta = np.where(step != 0, cs / np.abs(u), np.inf)
+            bound = glo + (cell + (step > 0)) * cs
+            tnext = np.where(step != 0, (bound - p) / u, np.inf)
+        act = np.nonzero(inside & (best > 0))[0]
+        ix, iy = cell[:, 0].copy(), cell[:, 1].copy()
+        tnx, tny = tnext[:, 0].copy(), tnext[:, 1].copy()
+        starts, items = self.cell_start, self.cell_items
+        while len(act):
+            cid = ix[act] * self.ny + iy[act]
+            s0 = starts[cid]
+            cnt = starts[cid + 1] - s0
+            total = int(cnt.sum())
+            if total:
+                ray = np.repeat(act, cnt)
+                ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)
+                it = items[ent]
+                if active is not None:
+                    keep = active[it]
+                    ray, it = ray[keep], it[keep]
+                if len(it):
+                    lo, hi = _capsule_intervals(p[ray], u[ray], self.a[it], self.b[it], rho_all[it])
+                    hit = (hi > 0) & (lo < best[ray])
+                    if hit.any():
+                        np.minimum.at(best, ray[hit], np.maximum(lo[hit], 0.0))
+            ex = tnx[act] <= tny[act]
+            t_leave = np.minimum(tnx[act], tny[act])
+            ax = act[ex]
+            ay = act[~ex]
+            ix[ax] += step[ax, 0]
+            tnx[ax] += tdelta[ax, 0]
+            iy[ay] += step[ay, 1]
+            tny[ay] += tdelta[ay, 1]
+            go = (t_leave < best[act]) & (ix[act] >= 0) & (ix[act] < self.nx)
+            go &= (iy[act] >= 0) & (iy[act] < self.ny)
+            act = act[go]
+        return best
+
+    def hits(self, p: Vec, q: Vec, rho: Vec | None = None) -> Vec:
+        """Capsule indices within ``rho`` (default: the planning radius) of any segment p-q."""
+        p = np.asarray(p, float).reshape(-1, 2)
+        q = np.asarray(q, float).reshape(-1, 2)
+        if not self.n or not len(p):
+            return np.zeros(0, int)
+        rho_all = self.rho if rho is None else rho
+        d = q - p
+        ln = np.hypot(d[:, 0], d[:, 1])
+        out: list[Vec] = []
+        for k in range(len(p)):
+            lo = np.minimum(p[k], q[k])
+            hi = np.maximum(p[k], q[k])
+            c0 = np.clip(np.floor((lo - REGISTER_PAD - self.glo) / self.cs).astype(int), 0, None)
+            c1 = np.floor((hi + REGISTER_PAD - self.glo) / self.cs).astype(int)
+            c1 = np.minimum(c1, [self.nx - 1, self.ny - 1])
+            if np.any(c1 < c0):
+                continue
+            gx, gy = np.meshgrid(np.arange(c0[0], c1[0] + 1), np.arange(c0[1], c1[1] + 1))
+            cid = (gx * self.ny + gy).ravel()
+            it = np.unique(
+                np.concatenate(
+                    [self.cell_items[self.cell_start[c] : self.cell_start[c + 1]] for c in cid]
+                )
+            )
+            if not len(it):
+                continue
+            if ln[k] > 0:
+                dist = _seg_seg_distance(p[k], q[k], self.a[it], self.b[it])
+            else:
+                dist = _point_seg_distance(p[k], self.a[it], self.b[it])
+            out.append(it[dist < rho_all[it]])
+        return np.unique(np.concatenate(out)) if out else np.zeros(0, int)
+
+    # ------------------------------------------------------------------ segments
+
+    def _box_exit(self, p: Vec, u: Vec) -> Vec:
+        lo, hi = self.box if self.box is not None else (self.search_lo, self.search_hi)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            tpos = np.where(u > 0, (hi - p) / u, np.inf)
+            tneg = np.where(u < 0, (lo - p) / u, np.inf)
+        t = np.minimum(tpos, tneg).min(axis=1)
+        inside = np.all((p >= lo) & (p <= hi), axis=1)
+        return np.asarray(np.where(inside, np.maximum(t, 0.0) + 1e-12, 0.0))
+
+    def in_box_many(self, pts: Vec) -> Vec:
+        lo, hi = self.box if self.box is not None else (self.search_lo, self.search_hi)
+        pts = np.asarray(pts, float).reshape(-1, 2)
+        return np.asarray(np.all((pts >= lo) & (pts <= hi), axis=1))
+
+    def segments_free(self, a: Vec, b: Vec) -> Vec:
+        """Exact: which segments a[i]-b[i] keep the planning radius from every capsule and
+        stay in the box (for segments reached from the start or the goal, see the module)."""
+        a = np.asarray(a, float).reshape(-1, 2)
+        b = np.asarray(b, float).reshape(-1, 2)
+        d = b - a
+        ln = np.hypot(d[:, 0], d[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = np.where(ln[:, None] > 0, d / ln[:, None], np.array([1.0, 0.0]))
+        ok = self.in_box_many(a) & self.in_box_many(b)
+        if not self.n or not len(a):
+            return ok
+        # Short segments: one dense pass over the capsules of the cells their bounding box
+        # covers (capsules are registered wide enough for that); long ones walk the grid.
+        c0 = np.clip(np.floor((np.minimum(a, b) - self.glo) / self.cs).astype(int), 0, None)
+        c1 = np.floor((np.maximum(a, b) - self.glo) / self.cs).astype(int)
+        c1 = np.minimum(c1, [self.nx - 1, self.ny - 1])
+        c0 = np.minimum(c0, c1)
+        wx = c1[:, 0] - c0[:, 0] + 1
+        wy = c1[:, 1] - c0[:, 1] + 1
+        dense = (wx * wy <= DENSE_CELLS) & ok
+        out = ok.copy()
+        k = np.nonzero(dense)[0]
+        if len(k):
+            cnt = (wx * wy)[k]
+            seg = np.repeat(k, cnt)
+            off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            cid = (c0[seg, 0] + off // wy[seg]) * self.ny + c0[seg, 1] + off % wy[seg]
+            s0 = self.cell_start[cid]
+            n_it = self.cell_start[cid + 1] - s0
+            total = int(n_it.sum())
+            if total:
+                row = np.repeat(seg, n_it)
+                it = self.cell_items[
+                    np.repeat(s0 - np.cumsum(n_it) + n_it, n_it) + np.arange(total)
+                ]
+                dist = _seg_seg_distance_rows(a[row], b[row], self.a[it], self.b[it])
+                out[row[dist < self.rho[it]]] = False
+        far = np.nonzero(ok & ~dense)[0]
+        if len(far):
+            free = self.free_length(a[far], u[far], ln[far] + 1e-12)
+            pt = self.points_ok(a[far])
+            out[far] = pt & (free >= ln[far])
+        return out
+
+    def segment_free(self, a: Sequence[float] | Vec, b: Sequence[float] | Vec) -> bool:
+        return bool(self.segments_free(np.asarray(a, float), np.asarray(b, float))[0])
+
+    def path_free(self, pts: Sequence[Vec]) -> bool:
+        if len(pts) < 2:
+            return False
+        arr = np.asarray([np.asarray(p, float) for p in pts])
+        return bool(np.all(self.segments_free(arr[:-1], arr[1:])))
+
+    def points_ok(self, pts: Vec) -> Vec:
+        """Which points keep the planning radius from every capsule (and are in the box)."""
+        pts = np.asarray(pts, float).reshape(-1, 2)
+        ok = self.in_box_many(pts)
+        if not self.n:
+            return ok
+        cell = np.floor((pts - self.glo) / self.cs).astype(int)
+        inside = (cell[:, 0] >= 0) & (cell[:, 0] < self.nx) & (cell[:, 1] >= 0)
+        inside &= cell[:, 1] < self.ny
+        k = np.nonzero(inside & ok)[0]
+        cid = cell[k, 0] * self.ny + cell[k, 1]
+        s0 = self.cell_start[cid]
+        cnt = self.cell_start[cid + 1] - s0
+        total = int(cnt.sum())
+        if total:
+            row = np.repeat(k, cnt)
+            it = self.cell_items[np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)]
+            dist = _point_seg_distance_rows(pts[row], self.a[it], self.b[it])
+            bad = row[dist < self.rho[it]]
+            ok[bad] = False
+        return ok
+
+    def point_ok(self, p: Sequence[float] | Vec) -> bool:
+        return bool(self.points_ok(np.asarray(p, float))[0])
+
+
+def _capsule_intervals(p: Vec, u: Vec, a: Vec, b: Vec, rho: Vec) -> tuple[Vec, Vec]:
+    """Per row: the open interval of t where ``p + t u`` is within ``rho`` of segment a-b
+    (``lo > hi`` when the line misses the capsule). Exact: a capsule is convex, so the line
+    meets it in one interval, the union of what it meets of the two end discs and the strip."""
+    m = len(p)
+    lo = np.full(m, np.inf)
+    hi = np.full(m, -np.inf)
+    r2 = rho * rho
+    for end in (a, b):
+        w = end - p
+        s = w[:, 0] * u[:, 0] + w[:, 1] * u[:, 1]
+        g = r2 - (w[:, 0] ** 2 + w[:, 1] ** 2 - s * s)
+        ok = g > 0
+        h = np.sqrt(np.where(ok, g, 0.0))
+        lo = np.where(ok, np.minimum(lo, s - h), lo)
+        hi = np.where(ok, np.maximum(hi, s + h), hi)
+    e = b - a
+    ln = np.hypot(e[:, 0], e[:, 1])
+    good = ln > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ex = np.where(good, e[:, 0] / ln, 1.0)
+        ey = np.where(good, e[:, 1] / ln, 0.0)
+        d0x, d0y = p[:, 0] - a[:, 0], p[:, 1] - a[:, 1]
+        sig0 = d0x * ex + d0y * ey
+        sigu = u[:, 0] * ex + u[:, 1] * ey
+        eta0 = -d0x * ey + d0y * ex
+        etau = -u[:, 0] * ey + u[:, 1] * ex
+        e1 = (-rho - eta0) / etau
+        e2 = (rho - eta0) / etau
+        s1 = -sig0 / sigu
+        s2 = (ln - sig0) / sigu
+    big = 1e300
+    flat_e = np.abs(etau) < 1e-15
+    elo = np.where(flat_e, np.where(np.abs(eta0) < rho, -big, big), np.minimum(e1, e2))
+    ehi = np.where(flat_e, np.where(np.abs(eta0) < rho, big, -big), np.maximum(e1, e2))
+    flat_s = np.abs(sigu) < 1e-15
+    inside_s = (sig0 >= 0) & (sig0 <= ln)
+    slo = np.where(flat_s, np.where(inside_s, -big, big), np.minimum(s1, s2))
+    shi = np.where(flat_s, np.where(inside_s, big, -big), np.maximum(s1, s2))
+    t1 = np.maximum(elo, slo)
+    t2 = np.minimum(ehi, shi)
+    ok = good & (t1 < t2)
+    lo = np.where(ok, np.minimum(lo, t1), lo)
+    hi = np.where(ok, np.maximum(hi, t2), hi)
+    return lo, hi
+
+
+def _point_seg_distance(x: Vec, a: Vec, b: Vec) -> Vec:
+    d = b - a
+    dd = (d**2).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dd > 0, ((x - a) * d).sum(axis=1) / dd, 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    c = a + t[:, None] * d
+    return np.asarray(np.hypot(x[0] - c[:, 0], x[1] - c[:, 1]))
+
+
+def _point_seg_distance_rows(x: Vec, a: Vec, b: Vec) -> Vec:
+    d = b - a
+    dd = (d**2).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dd > 0, ((x - a) * d).sum(axis=1) / dd, 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    c = a + t[:, None] * d
+    return np.asarray(np.hypot(x[:, 0] - c[:, 0], x[:, 1] - c[:, 1]))
+
+
+def _seg_seg_distance(p: Vec, q: Vec, a: Vec, b: Vec) -> Vec:
+    """Distance from one segment p-q to each segment a[i]-b[i] (0 where they cross)."""
+    d = np.minimum(_point_seg_distance(p, a, b), _point_seg_distance(q, a, b))
+    pq = q - p
+    dd = float(pq @ pq)
+    for ends in (a, b):
+        t = np.clip((ends - p) @ pq / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(a))
+        c = p + t[:, None] * pq
+        d = np.minimum(d, np.hypot(*(ends - c).T))
+    o1 = (b[:, 0] - a[:, 0]) * (p[1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (p[0] - a[:, 0])
+    o2 = (b[:, 0] - a[:, 0]) * (q[1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (q[0] - a[:, 0])
+    o3 = pq[0] * (a[:, 1] - p[1]) - pq[1] * (a[:, 0] - p[0])
+    o4 = pq[0] * (b[:, 1] - p[1]) - pq[1] * (b[:, 0] - p[0])
+    return np.asarray(np.where((o1 * o2 < 0) & (o3 * o4 < 0), 0.0, d))
+
+
+def _seg_seg_distance_rows(p: Vec, q: Vec, a: Vec, b: Vec) -> Vec:
+    """Per row: distance between segments p-q and a-b (0 where they cross)."""
+    d = np.minimum(_point_seg_distance_rows(p, a, b), _point_seg_distance_rows(q, a, b))
+    d = np.minimum(d, _point_seg_distance_rows(a, p, q))
+    d = np.minimum(d, _point_seg_distance_rows(b, p, q))
+    ex, ey = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
+    fx, fy = q[:, 0] - p[:, 0], q[:, 1] - p[:, 1]
+    o1 = ex * (p[:, 1] - a[:, 1]) - ey * (p[:, 0] - a[:, 0])
+    o2 = ex * (q[:, 1] - a[:, 1]) - ey * (q[:, 0] - a[:, 0])
+    o3 = fx * (a[:, 1] - p[:, 1]) - fy * (a[:, 0] - p[:, 0])
+    o4 = fx * (b[:, 1] - p[:, 1]) - fy * (b[:, 0] - p[:, 0])
+    return np.asarray(np.where((o1 * o2 < 0) & (o3 * o4 < 0), 0.0, d))

@@ -1,0 +1,128 @@
+"""The optimal planner on polygon maps: valid paths, an exact bound, proofs that name names."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from mavmission.planning.dispatch import plan
+from mavmission.planning.polyworld import PolyWorld
+from mavmission.planning.problem import PlanStatus, Problem
+from mavmission.world.mapfile import parse_map
+
+
+def problem(body: str, start: str = "[-10, 1.4]", goal: str = "[10, 1.4]") -> Problem:
+    text = (
+        "version: 1\norigin: {lat: 47.4, lon: 8.5, alt: 400}\n"
+        f"start: {start}\ngoal: {goal}\naltitude: 30\nsafety_margin: 0.5\n" + body
+    )
+    return Problem.from_map(parse_map(text, "m.yaml"))
+
+
+SQUARE = "  - {polygon: [[-1, -1], [1, -1], [1, 1], [-1, 1]], name: block}\n"
+
+
+def test_the_bound_is_the_exact_shortest_path_around_rounded_corners() -> None:
+    result = plan(problem("obstacles:\n" + SQUARE))
+    assert result.status is PlanStatus.SOLVED and result.turns >= 1
+    # Tangent from the start to the corner disc at (-1, 1), along the top, and down again.
+    d = math.hypot(9.0, 0.4)
+    beta = math.atan2(-0.4, 9.0) + math.asin(0.5 / d)
+    exact = 2 * (math.sqrt(d * d - 0.25) + 0.5 * beta) + 2.0
+    assert result.stats["length_bound"] == pytest.approx(exact, abs=1e-6)
+    assert result.lower_bound == pytest.approx(exact + 10.0, abs=1e-6)
+    assert result.cost >= result.lower_bound
+    assert result.cost < exact + 10.0 + 0.01  # one corner just above the rounded top
+
+
+def test_paths_are_valid_around_concave_walls_circles_and_corridors() -> None:
+    body = (
+        "obstacles:\n"
+        "  - {polygon: [[2, -6], [6, -6], [6, 6], [2, 6], [2, 5], [5, 5], [5, -5], [2, -5]]}\n"
+        "  - {center: [-4, 0], radius: 1.5}\n"
+        "  - {polygon: [[-2, 3], [0, 3], [-1, 6]], name: tent}\n"
+    )
+    p = problem(body, start="[-9, 0.3]", goal="[3.5, 0]")
+    result = plan(p)
+    assert result.found and p.check(result.waypoints).ok
+    assert result.lower_bound <= result.cost + 1e-9
+
+
+def test_a_goal_enclosed_by_overlapping_polygons_is_proved_fast_and_named() -> None:
+    ring = (
+        "obstacles:\n"
+        "  - {polygon: [[-3, -3], [3, -3], [3, -2], [-3, -2]], name: south}\n"
+        "  - {polygon: [[2, -3], [3, -3], [3, 3], [2, 3]], name: east}\n"
+        "  - {polygon: [[-3, 2], [3, 2], [3, 3], [-3, 3]], name: north}\n"
+        "  - {polygon: [[-3, -3], [-2, -3], [-2, 3], [-3, 3]], name: west}\n"
+        "  - {polygon: [[-9, 5], [-8, 5], [-8, 6]], name: elsewhere}\n"
+    )
+    t0 = time.monotonic()
+    result = plan(problem(ring, start="[-10, 0]", goal="[0, 0]"))
+    assert time.monotonic() - t0 < 1.0
+    assert result.status is PlanStatus.NO_PATH
+    for name in ("south", "east", "north", "west"):
+        assert f"'{name}'" in result.reason
+    assert "elsewhere" not in result.reason and result.reason.startswith("goal is enclosed")
+
+
+def test_a_goal_cut_off_by_the_workspace_is_proved() -> None:
+    # Two rooms joined by a neck 0.8 m wide: narrower than twice the inflation.
+    ring = "[[-12, -5], [-1, -5], [-1, -0.4], [1, -0.4], [1, -5], [12, -5], [12, 5], [1, 5], [1, 0.4], [-1, 0.4], [-1, 5], [-12, 5]]"
+    result = plan(problem(f"bounds: {{polygon: {ring}}}\nobstacles: []\n", goal="[10, 1.4]"))
+    assert result.status is PlanStatus.NO_PATH and "workspace" in result.reason
+
+
+def test_a_concave_workspace_is_respected() -> None:
+    ring = "[[-12, -5], [12, -5], [12, 5], [2, 5], [2, -2], [-2, -2], [-2, 5], [-12, 5]]"
+    p = problem(f"bounds: {{polygon: {ring}}}\nobstacles: []\n")
+    result = plan(p)
+    assert result.found and p.check(result.waypoints).ok and result.turns >= 1
+    # The path dips under the notch, keeping the inflation from it.
+    assert min(y for _, y in result.waypoints) <= -2.5 + 1e-6
+
+
+def test_a_corridor_is_planned_around() -> None:
+    from mavmission.world.obstacles import Corridor
+
+    p = problem("obstacles: []\n")
+    wall = np.array([[0.0, -8.0], [0.0, 8.0]])
+    p = Problem(
+        start=p.start,
+        goal=p.goal,
+        centers=p.centers,
+        radii=p.radii,
+        corridors=(wall,),
+        corridor_widths=np.array([0.3 + 0.5]),
+        inflation=0.5,
+        corridor_labels=(Corridor(0, ((0, -8), (0, 8)), 0.3).label,),
+    )
+    result = plan(p)
+    assert result.found and p.check(result.waypoints).ok
+    assert max(abs(y) for _, y in result.waypoints) >= 8.8 - 1e-6
+
+
+def test_world_segment_queries_agree_with_the_checker() -> None:
+    body = "obstacles:\n" + SQUARE + "  - {center: [4, 3], radius: 1}\n"
+    p = problem(body)
+    world = PolyWorld(p)
+    rng = np.random.default_rng(7)
+    a = rng.uniform(world.search_lo, world.search_hi, (400, 2))
+    outside = np.array([p.check([tuple(x), tuple(x)]).ok for x in a])
+    a = a[outside]
+    b = np.clip(a + rng.uniform(-6, 6, a.shape), world.search_lo, world.search_hi)
+    expect = np.array([p.check([tuple(x), tuple(y)]).ok for x, y in zip(a, b, strict=True)])
+    # The world adds its 1e-6 m planning margin: it may refuse what the checker just allows.
+    got = world.segments_free(a, b)
+    assert not np.any(got & ~expect)
+    assert np.mean(got == expect) > 0.99
+
+
+def test_low_buildings_do_not_block_at_flight_altitude() -> None:
+    body = "obstacles:\n  - {polygon: [[-1, -1], [1, -1], [1, 3], [-1, 3]], height: 12}\n"
+    p = problem(body)
+    assert not p.polygons and p.dropped.startswith("1 obstacle lower")
+    assert plan(p).turns == 0
