@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mavmission.mission.geodesy import (
+from mavmission.world.geodesy import (
     deg_to_e7,
     e7_to_deg,
     enu_to_geodetic,

@@ -36,6 +36,10 @@ RULES: dict[str, tuple[set[str], set[str]]] = {
     "mavlink": (own("mission"), {"mavsdk", "matplotlib", "rich"}),
     "cli": (own(*STAGES) | {"mavmission", "mavmission.pipeline"}, {"mavsdk"}),
 }
+#: Outside packages single modules may import although their stage may not: the geodesy
+#: helpers are the one place pymap3d is used (obstacle files are geodetic, so they sit with
+#: the world; see test_only_the_geodesy_module_imports_pymap3d).
+EXCEPTIONS: dict[tuple[str, str], set[str]] = {("world", "geodesy.py"): {"pymap3d"}}
 #: The sans-IO state machines and the frame codec touch no socket; the ground-station side
 #: not even pymavlink (the vehicle builds pymavlink messages, the codec uses its CRC).
 SANS_IO = {"protocol": WIRE, "frames": SOCKETS, "vehicle": SOCKETS}
@@ -73,7 +77,8 @@ def test_import_rules(stage: str) -> None:
     for path in modules_of(stage):
         names = imports_of(path)
         ours = sorted(n for n in names if under(n, {"mavmission"}) and not under(n, allowed))
-        theirs = sorted(n for n in names if under(n, banned))
+        excepted = EXCEPTIONS.get((stage, path.name), set())
+        theirs = sorted(n for n in names if under(n, banned) and not under(n, excepted))
         assert not ours, f"mavmission/{stage}/{path.name} must not import {ours}"
         assert not theirs, f"mavmission/{stage}/{path.name} must not import {theirs}"
 
@@ -92,6 +97,15 @@ def test_only_the_transport_and_the_fake_open_sockets() -> None:
         if any(under(n, SOCKETS) for n in imports_of(p))
     }
     assert users <= {"mavlink/connection.py", "mavlink/fake.py", "mavlink/faults.py"}
+
+
+def test_only_the_geodesy_module_imports_pymap3d() -> None:
+    users = {
+        str(p.relative_to(PKG))
+        for p in PKG.rglob("*.py")
+        if any(under(n, {"pymap3d"}) for n in imports_of(p))
+    }
+    assert users == {"world/geodesy.py"}
 
 
 def test_shared_modules_import_no_stage() -> None:

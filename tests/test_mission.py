@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mavmission.mission.build import FENCE_CAPACITY, build_mission, retarget
-from mavmission.mission.geodesy import e7_to_deg, geodetic_to_enu
 from mavmission.mission.items import MissionType
 from mavmission.mission.mavlink_enums import MavCmd, MavFrame
+from mavmission.world.geodesy import e7_to_deg, geodetic_to_enu
 from mavmission.world.mapfile import MissionOptions, parse_map
 from tests.missionkit import PATHS, mission_for, spec_for
 

@@ -24,9 +24,9 @@ import pytest
 
 from mavmission.files.qgcplan import to_plan
 from mavmission.files.wpl import to_wpl
-from mavmission.mission.geodesy import deg_to_e7
 from mavmission.mission.items import MissionItem
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, wire_frame
+from mavmission.world.geodesy import deg_to_e7
 from tests.missionkit import FIRMWARES, f32, mission_for
 
 mavsdk = pytest.importorskip("mavsdk")

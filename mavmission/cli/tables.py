@@ -7,9 +7,9 @@ import math
 from rich.console import Console
 from rich.table import Table
 
-from mavmission.mission.geodesy import e7_to_deg
 from mavmission.mission.items import Mission, MissionItem
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, command_name, frame_name
+from mavmission.world.geodesy import e7_to_deg
 
 __all__ = ["mission_tables", "print_mission"]
 

@@ -14,9 +14,9 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from mavmission.mission.geodesy import e7_to_deg, enu_to_geodetic
 from mavmission.mission.items import Mission
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, MavFrame, command_name, frame_name
+from mavmission.world.geodesy import e7_to_deg, enu_to_geodetic
 from mavmission.world.mapfile import MapSpec
 
 __all__ = ["CIRCLE_VERTICES", "to_geojson"]

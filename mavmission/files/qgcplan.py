@@ -19,7 +19,6 @@ from typing import Any, NoReturn
 
 from mavmission.errors import MissionFileError
 from mavmission.mission.build import flavour_warnings, planned_home, retarget
-from mavmission.mission.geodesy import deg_to_e7, e7_to_deg
 from mavmission.mission.items import Mission, MissionItem, MissionType
 from mavmission.mission.mavlink_enums import (
     ALTITUDE_COMMANDS,
@@ -31,6 +30,7 @@ from mavmission.mission.mavlink_enums import (
     file_frame,
     wire_frame,
 )
+from mavmission.world.geodesy import deg_to_e7, e7_to_deg
 
 __all__ = ["from_plan", "to_plan"]
 

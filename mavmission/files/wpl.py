@@ -25,9 +25,9 @@ from typing import NoReturn
 
 from mavmission.errors import MissionFileError
 from mavmission.mission.build import flavour_warnings, planned_home
-from mavmission.mission.geodesy import deg_to_e7, e7_to_deg
 from mavmission.mission.items import Mission, MissionItem
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, MavCmd, MavFrame, file_frame, wire_frame
+from mavmission.world.geodesy import deg_to_e7, e7_to_deg
 from mavmission.world.mapfile import FIRMWARES
 
 __all__ = ["HEADER", "from_wpl", "to_wpl"]

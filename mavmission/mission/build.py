@@ -24,9 +24,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from mavmission.mission.geodesy import deg_to_e7, e7_to_deg, enu_to_geodetic, enu_to_geodetic_many
 from mavmission.mission.items import Mission, MissionItem, MissionType
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, MavCmd, MavFrame
+from mavmission.world.geodesy import deg_to_e7, e7_to_deg, enu_to_geodetic, enu_to_geodetic_many
 from mavmission.world.mapfile import ALTITUDE_FRAMES, MapSpec
 
 __all__ = [

@@ -8,6 +8,7 @@ the file, the field path and the offending value. See ``docs/map-format.md``.
 from __future__ import annotations
 
 import difflib
+import itertools
 import math
 import os
 from collections.abc import Callable, Mapping, Sequence
@@ -23,6 +24,7 @@ from mavmission.world.obstacles import (
     Polygon,
     point_in_polygon,
     point_polygon_distance,
+    point_segment_distance,
     self_intersection,
     signed_area,
 )
@@ -75,11 +77,17 @@ class Obstacle:
     name: str | None = None
     #: Metres above the origin; None = infinitely tall.
     height: float | None = None
+    #: The file it was imported from; None when written in the map itself.
+    source: str | None = None
 
     @property
     def label(self) -> str:
-        """How errors and reports refer to it: ``obstacles[3] 'water tower'``."""
-        return f"obstacles[{self.index}]" + (f" {self.name!r}" if self.name else "")
+        """How errors and reports refer to it: ``obstacles[3] 'water tower'``, or
+        ``zones.geojson: feature 2 'mast'`` for an imported one."""
+        where = (
+            f"{self.source}: feature {self.index}" if self.source else f"obstacles[{self.index}]"
+        )
+        return where + (f" {self.name!r}" if self.name else "")
 
 
 @dataclass(frozen=True)
@@ -167,6 +175,8 @@ class MapSpec:
     polygons: tuple[Polygon, ...] = ()
     #: 2D polyline obstacles with a half-width (power lines, fences), before inflation.
     corridors: tuple[Corridor, ...] = ()
+    #: What importing changed or left out (holes filled, empty features), for ``validate``.
+    notes: tuple[str, ...] = ()
 
     @property
     def inflation(self) -> float:
@@ -294,6 +304,7 @@ _TOP_KEYS = {
     "obstacles",
     "planner",
     "mission",
+    "include",
 }
 _REQUIRED_TOP = ("version", "origin", "start", "goal", "obstacles")
 
@@ -449,8 +460,53 @@ class _Validator:
             mission=mission,
             polygons=polygons,
         )
-        self.check_endpoints(spec)
-        return spec
+        includes = self.includes(top.get("include"), dim)
+        if not includes:
+            self.check_endpoints(spec)
+            return spec
+        from mavmission.world.imports import load_obstacles, with_layers
+
+        layers = [load_obstacles(path, origin, corridor_radius=r) for path, r in includes]
+        return with_layers(spec, layers)
+
+    def includes(self, value: Any, dim: int) -> list[tuple[str, float | None]]:
+        """``include:`` entries as (path, corridor radius), paths relative to the map file."""
+        if value is None:
+            return []
+        if not isinstance(value, list):
+            raise self.fail(
+                "include",
+                f"expected a list of obstacle files (GeoJSON, KML, .plan), not {type_name(value)}",
+                value,
+            )
+        if value and dim != 2:
+            raise self.fail(
+                "include",
+                "obstacle files hold 2D obstacles (polygons, circles, corridors); a 3D map "
+                "takes spheres",
+                has_value=False,
+            )
+        base = os.path.dirname(self.source) if not self.source.startswith("<") else ""
+        out: list[tuple[str, float | None]] = []
+        for i, item in enumerate(value):
+            where = f"include[{i}]"
+            radius: float | None = None
+            if isinstance(item, dict):
+                m = self.mapping(item, where, {"file", "radius"}, ("file",))
+                name = self.string(m["file"], f"{where}.file")
+                if m.get("radius") is not None:
+                    radius = self.number(
+                        m["radius"],
+                        f"{where}.radius",
+                        check=lambda r: r > 0,
+                        expected="a half-width > 0 metres for lines without a radius",
+                    )
+            else:
+                name = self.string(item, where)
+            if not name:
+                raise self.fail(where, "expected a file name", item)
+            out.append((os.path.join(base, name), radius))
+        return out
 
     def origin(self, value: Any) -> Origin:
         m = self.mapping(value, "origin", {"lat", "lon", "alt"}, ("lat", "lon"))
@@ -707,9 +763,14 @@ class _Validator:
     def check_endpoints(self, spec: MapSpec) -> None:
         for label, point in (("start", spec.start), ("goal", spec.goal)):
             if spec.bounds is not None and not spec.bounds.contains(point):
+                shape = (
+                    f"the workspace polygon ({len(spec.bounds.polygon)} vertices, "
+                    if spec.bounds.polygon is not None
+                    else "bounds ("
+                )
                 raise self.fail(
                     label,
-                    f"lies outside bounds (min {fmt(spec.bounds.min)}, max {fmt(spec.bounds.max)})",
+                    f"lies outside {shape}min {fmt(spec.bounds.min)}, max {fmt(spec.bounds.max)})",
                     list(point),
                 )
             limits = spec.altitude_limits
@@ -719,6 +780,18 @@ class _Validator:
                     f"z lies outside the altitude limits [{limits.min:g}, {limits.max:g}]",
                     list(point),
                 )
+            for cor in spec.corridors:
+                gap = min(
+                    point_segment_distance(point, a, b) for a, b in itertools.pairwise(cor.points)
+                )
+                if gap - cor.radius <= spec.inflation:
+                    raise self.fail(
+                        label,
+                        f"lies {max(gap - cor.radius, 0.0):g} m from {cor.label} (half-width "
+                        f"{cor.radius:g} m, inflated by {spec.inflation:g} m = vehicle "
+                        f"{spec.vehicle.radius:g} + margin {spec.safety_margin:g}); move it",
+                        list(point),
+                    )
             for poly in spec.polygons:
                 distance = point_polygon_distance(point, poly.vertices)
                 if distance <= spec.inflation:

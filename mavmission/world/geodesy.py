@@ -1,20 +1,25 @@
 """Local east/north/up metres <-> WGS84 latitude/longitude/altitude, and degE7 integers.
 
-Thin, pure wrappers over pymap3d (WGS84 ellipsoid) so that no trigonometry is hand-rolled
-here. Units: metres, degrees; altitudes are metres above the WGS84 ellipsoid as pymap3d
-defines them, which for a local frame around a map origin is the same reference as the
-origin's altitude (we treat ``origin.alt`` as AMSL, as the map format does).
+It lives with the world because obstacle files (GeoJSON, KML, QGroundControl fences) are
+geodetic and become local obstacles here; the mission stage uses it to write positions.
+The only module of mavmission that imports pymap3d. Thin, pure wrappers over pymap3d
+(WGS84 ellipsoid) so that no trigonometry is hand-rolled here. Units: metres, degrees;
+altitudes are metres above the WGS84 ellipsoid as pymap3d defines them, which for a local
+frame around a map origin is the same reference as the origin's altitude (we treat
+``origin.alt`` as AMSL, as the map format does).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pymap3d
 
-from mavmission.world.mapfile import Origin
+if TYPE_CHECKING:  # mapfile imports the importers, which import this module
+    from mavmission.world.mapfile import Origin
 
 __all__ = [
     "E7",
@@ -23,6 +28,7 @@ __all__ = [
     "enu_to_geodetic",
     "enu_to_geodetic_many",
     "geodetic_to_enu",
+    "geodetic_to_enu_many",
 ]
 
 #: Scale of MAVLink's integer latitude/longitude (degrees × 10⁷).
@@ -91,6 +97,27 @@ def geodetic_to_enu(
         lat_deg, lon_deg, alt_m, origin.lat, origin.lon, origin.alt, deg=True
     )
     return float(e), float(n), float(u)
+
+
+def geodetic_to_enu_many(
+    lat_deg: Sequence[float] | np.ndarray, lon_deg: Sequence[float] | np.ndarray, origin: Origin
+) -> list[tuple[float, float]]:
+    """Many ``(lat, lon)`` points on the origin's altitude -> local ``(east, north)`` metres, in
+    one vectorised pymap3d call (an imported city has thousands of building vertices).
+    """
+    if len(lat_deg) == 0:
+        return []
+    lat = np.asarray(lat_deg, float)
+    e, n, _ = pymap3d.geodetic2enu(
+        lat,
+        np.asarray(lon_deg, float),
+        np.full(lat.shape, origin.alt),
+        origin.lat,
+        origin.lon,
+        origin.alt,
+        deg=True,
+    )
+    return [(float(a), float(b)) for a, b in zip(np.atleast_1d(e), np.atleast_1d(n), strict=True)]
 
 
 def deg_to_e7(deg: float, *, limit: float = 180.0) -> int:
