@@ -7,6 +7,7 @@ Exit codes: 0 success; 1 internal error; 2 bad input (map, file, option); 3 no p
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -44,19 +45,42 @@ def err(message: str) -> None:
 def _add_validate(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser(
         "validate",
-        help="check obstacle maps and print a one-line summary of each",
-        description="Validate obstacle maps (YAML v1). Exit 0 when all are valid, 2 otherwise.",
+        help="check obstacle maps and obstacle files and print a one-line summary of each",
+        description=(
+            "Validate obstacle maps (YAML v1) and obstacle files (GeoJSON .geojson/.json, KML "
+            ".kml, QGroundControl .plan geofences; a file on its own is read around its first "
+            "vertex). Exit 0 when all are valid, 2 otherwise. Notes (holes filled, features "
+            "skipped) go to stderr."
+        ),
     )
-    p.add_argument("maps", nargs="+", metavar="MAP.yaml", help="map files to check")
+    p.add_argument(
+        "maps", nargs="+", metavar="FILE", help="map files (.yaml) or obstacle files to check"
+    )
+    p.add_argument(
+        "--corridor-radius",
+        type=_pos_float,
+        default=None,
+        metavar="M",
+        help="half-width of lines (power lines, fences) that carry no radius of their own",
+    )
     p.set_defaults(handler=_cmd_validate)
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    import os
+
+    from mavmission.world.imports import IMPORT_SUFFIXES, load_obstacles
     from mavmission.world.mapfile import load_map
 
     status = EXIT_OK
     for path in args.maps:
         try:
+            if os.path.splitext(path)[1].lower() in IMPORT_SUFFIXES:
+                layer = load_obstacles(path, corridor_radius=args.corridor_radius)
+                notes = [f"{path}: {n}" for n in layer.notes]
+                print(f"{path}: ok: {layer.summary()}" + _noted(notes))
+                _print_notes(notes)
+                continue
             spec = load_map(path)
         except MavmissionError as exc:
             err(str(exc))
@@ -71,9 +95,19 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         print(
             f"{path}: ok: {spec.dim}D, {total} obstacles{kinds}, "
             f"start-goal distance {spec.start_goal_distance():.1f} m, "
-            f"firmware {spec.vehicle.firmware}"
+            f"firmware {spec.vehicle.firmware}" + _noted(spec.notes)
         )
+        _print_notes(spec.notes)
     return status
+
+
+def _noted(notes: Sequence[str]) -> str:
+    return f"; {len(notes)} note{'s' if len(notes) != 1 else ''}" if notes else ""
+
+
+def _print_notes(notes: Sequence[str]) -> None:
+    for note in notes:
+        sys.stderr.write(f"mavmission: note: {note}\n")
 
 
 # --------------------------------------------------------------------------- planner
@@ -94,6 +128,22 @@ def _pos_float(text: str) -> float:
     if value <= 0:
         raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
     return value
+
+
+def _lat_lon(text: str) -> tuple[float, ...]:
+    """``LAT,LON`` or ``LAT,LON,ALT`` (degrees, metres AMSL)."""
+    parts = text.split(",")
+    try:
+        values = tuple(float(v) for v in parts)
+    except ValueError:
+        values = ()
+    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected LAT,LON in degrees, got {text!r}")
+    if not -90 <= values[0] <= 90 or not -180 <= values[1] <= 180:
+        raise argparse.ArgumentTypeError(
+            f"expected a latitude in [-90, 90] and a longitude in [-180, 180], got {text!r}"
+        )
+    return values
 
 
 # --------------------------------------------------------------------------- mission files
@@ -528,7 +578,40 @@ def _add_plan(sub: argparse._SubParsersAction[_Parser]) -> None:
             "Exit 0 on success, 2 on bad input, 3 when there is no path, 4 on link failure."
         ),
     )
-    p.add_argument("map", metavar="MAP.yaml", help="obstacle map")
+    p.add_argument(
+        "map",
+        metavar="MAP.yaml",
+        nargs="?",
+        help="obstacle map (leave it out and give --start, --goal and --altitude instead)",
+    )
+    p.add_argument(
+        "--obstacles",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="add the obstacles (and inclusion zones) of a GeoJSON, KML or QGroundControl "
+        ".plan file; repeatable",
+    )
+    p.add_argument(
+        "--corridor-radius",
+        type=_pos_float,
+        default=None,
+        metavar="M",
+        help="half-width of imported lines that carry no radius of their own",
+    )
+    p.add_argument(
+        "--start",
+        type=_lat_lon,
+        metavar="LAT,LON",
+        help="without a map: the start, also the origin (LAT,LON,ALT gives its altitude AMSL)",
+    )
+    p.add_argument("--goal", type=_lat_lon, metavar="LAT,LON", help="without a map: the goal")
+    p.add_argument(
+        "--altitude",
+        type=_pos_float,
+        metavar="M",
+        help="without a map: flight altitude above the start, metres",
+    )
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument(
         "--algorithm", choices=("optimal", "seed"), default=None, help="override the map's"
@@ -599,10 +682,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     from mavmission.errors import NoPathError
     from mavmission.pipeline import run_job
-    from mavmission.world.mapfile import load_map
 
     options = _job_options(args)
-    spec = load_map(args.map)
+    spec = _plan_map(args)
     view = _ProgressView()
     try:
         report = run_job(spec, options, progress=view)
@@ -616,10 +698,42 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report.to_json(), allow_nan=False))
     else:
-        _print_job(args.map, report, dry_run=args.dry_run and args.upload is not None)
+        _print_job(spec.source, report, dry_run=args.dry_run and args.upload is not None)
+    _print_notes(spec.notes)
     for note in (*report.mission.warnings, *report.warnings):
         sys.stderr.write(f"mavmission: warning: {note}\n")
     return EXIT_OK
+
+
+def _plan_map(args: argparse.Namespace) -> Any:
+    """The map to plan: MAP.yaml, or one made from --start/--goal/--altitude; plus every
+    --obstacles file."""
+    from mavmission.errors import InputError
+    from mavmission.world.imports import bare_map, load_obstacles, with_layers
+    from mavmission.world.mapfile import load_map
+
+    points = {"--start": args.start, "--goal": args.goal, "--altitude": args.altitude}
+    if args.map is not None:
+        given = [k for k, v in points.items() if v is not None]
+        if given:
+            raise InputError(
+                f"{' and '.join(given)}: only without a map file (the map gives start, goal "
+                f"and altitude); drop {args.map} or {' and '.join(given)}"
+            )
+        spec = load_map(args.map)
+    else:
+        missing = [k for k, v in points.items() if v is None]
+        if missing:
+            raise InputError(
+                f"plan needs a map file, or --start, --goal and --altitude "
+                f"(missing {', '.join(missing)})"
+            )
+        spec = bare_map(args.start, args.goal, args.altitude)
+    layers = [
+        load_obstacles(path, spec.origin, corridor_radius=args.corridor_radius)
+        for path in args.obstacles
+    ]
+    return with_layers(spec, layers)
 
 
 def _print_job(source: str, report: Any, *, dry_run: bool) -> None:

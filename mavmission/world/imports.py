@@ -42,6 +42,7 @@ __all__ = [
     "MAX_DISTANCE_M",
     "GeoShape",
     "ObstacleLayer",
+    "bare_map",
     "file_kind",
     "load_obstacles",
     "with_layers",
@@ -418,6 +419,43 @@ def with_layers(spec: MapSpec, layers: Sequence[ObstacleLayer]) -> MapSpec:
     )
     check.check_endpoints(merged)
     return merged
+
+
+def bare_map(
+    start: Sequence[float],
+    goal: Sequence[float],
+    altitude: float,
+    source: str = "command line",
+) -> MapSpec:
+    """A map with no file: the origin is ``start`` (``(lat, lon)`` or ``(lat, lon, alt)``,
+    degrees and metres AMSL), the goal ``(lat, lon)``; vehicle, planner and mission take
+    their defaults and there are no obstacles until :func:`with_layers` adds some."""
+    check = _Validator(source)
+    lat, lon = lat_lon(check, start[0], start[1], "--start")
+    alt = check.number(start[2] if len(start) > 2 else 0.0, "--start", expected="metres AMSL")
+    origin = Origin(lat, lon, alt)
+    glat, glon = lat_lon(check, goal[0], goal[1], "--goal")
+    ((gx, gy),) = geodetic_to_enu_many([glat], [glon], origin)
+    distance = math.hypot(gx, gy)
+    if not 0 < distance <= MAX_DISTANCE_M:
+        raise check.fail(
+            "--goal",
+            f"lies {distance / 1000:.3f} km from the start; expected more than 0 and at most "
+            f"{MAX_DISTANCE_M / 1000:.0f} km",
+            [glat, glon],
+        )
+    height = check.number(
+        altitude, "--altitude", check=lambda a: a > 0, expected="an altitude > 0 metres"
+    )
+    return MapSpec(
+        source=source,
+        dim=2,
+        origin=origin,
+        start=(0.0, 0.0),
+        goal=(gx, gy),
+        obstacles=(),
+        altitude=height,
+    )
 
 
 # --------------------------------------------------------------------------- shared parsing
