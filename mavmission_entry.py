@@ -5,6 +5,10 @@ script. Python puts the script's directory first on ``sys.path``, so a plain
 ``from mavmission.cli import main`` would import pymavlink's tool instead of this package.
 This top-level module has no twin in ``bin/``; it drops that directory from the path before
 importing the real package.
+
+The same trap catches Dask workers started from that ``bin/`` (``dask worker``): they would
+unpickle the batch's tasks against pymavlink's script. ``dask worker --preload
+mavmission_entry`` runs :func:`dask_setup` in each worker first (docs/batch.md).
 """
 
 from __future__ import annotations
@@ -13,13 +17,27 @@ import os
 import sys
 
 
-def main() -> int:
-    script_dir = os.path.dirname(os.path.abspath(sys.argv[0])) if sys.argv and sys.argv[0] else ""
+def _drop_shadow(script_dir: str) -> None:
     if script_dir:
         sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != script_dir]
     stray = sys.modules.get("mavmission")
     if stray is not None and not hasattr(stray, "__path__"):
         del sys.modules["mavmission"]
+
+
+def main() -> int:
+    script_dir = os.path.dirname(os.path.abspath(sys.argv[0])) if sys.argv and sys.argv[0] else ""
+    _drop_shadow(script_dir)
     from mavmission.cli import main as cli_main
 
     return cli_main()
+
+
+def dask_setup(worker: object) -> None:
+    """Dask preload hook: drop every path entry whose ``mavmission.py`` would shadow us."""
+    for entry in list(sys.path):
+        folder = os.path.abspath(entry or ".")
+        shadow = os.path.join(folder, "mavmission.py")
+        if os.path.isfile(shadow) and not os.path.isdir(os.path.join(folder, "mavmission")):
+            _drop_shadow(folder)
+    import mavmission.batch.engine  # noqa: F401  (fail at start-up, not on the first map)

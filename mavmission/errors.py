@@ -8,6 +8,7 @@ The tree::
     │   ├── MissionFileError        a .plan / .waypoints / JSON file is malformed
     │   └── ConnectionStringError   a link URL we cannot parse
     ├── NoPathError                 exit 3: the planner proved or gave up finding a path
+    ├── ClusterError                exit 4: the Dask scheduler of a batch went away
     └── LinkError                   exit 4: the vehicle did not take the mission
         ├── HeartbeatTimeout        nothing (or nothing usable) heard on the link
         ├── TransferTimeout         the vehicle went silent mid-transfer
@@ -87,6 +88,12 @@ class NoPathError(MavmissionError):
         #: The planner's full answer (``PlanResult.to_json()``) for ``--json`` output.
         self.details = details or {}
         super().__init__(f"no path: {reason}")
+
+
+class ClusterError(MavmissionError):
+    """The batch lost (or never reached) its Dask scheduler: a link failure, exit 4."""
+
+    exit_code = 4
 
 
 class LinkError(MavmissionError):

@@ -31,6 +31,7 @@ def test_every_command_is_documented() -> None:
         "download",
         "clear",
         "fake-autopilot",
+        "batch",
     ):
         assert f"## `mavmission {name}`" in doc
 

@@ -1,8 +1,8 @@
 """Each stage knows only its neighbour's data: one import rule per subpackage, on the source.
 
 The data flows one way: world -> planning -> mission -> files | mavlink, with the job
-(``pipeline``) and the CLI on top. Walks every import in a module, lazy ones inside
-functions included (``docs/architecture.md`` draws the picture).
+(``pipeline``), the batch engine on top of the job, and the CLI on top. Walks every import
+in a module, lazy ones inside functions included (``docs/architecture.md`` draws the picture).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ PKG = Path(__file__).resolve().parent.parent / "mavmission"
 
 SOCKETS = {"socket", "selectors", "serial", "asyncio"}
 WIRE = SOCKETS | {"pymavlink", "mavsdk"}
-STAGES = ("world", "planning", "mission", "files", "mavlink", "cli")
+STAGES = ("world", "planning", "mission", "files", "mavlink", "batch", "cli")
 SHARED = {"mavmission.errors", "mavmission.atomic"}
 
 
@@ -34,6 +34,11 @@ RULES: dict[str, tuple[set[str], set[str]]] = {
     # Exporters turn data into text and back: no sockets, no planner (only its data types).
     "files": (own("world", "mission") | {"mavmission.planning.problem"}, WIRE | {"rich"}),
     "mavlink": (own("mission"), {"mavsdk", "matplotlib", "rich"}),
+    # Many maps through the one job: no second planning path, no vehicle, no terminal.
+    "batch": (
+        own("world", "planning", "mission", "files") | {"mavmission.pipeline"},
+        WIRE | {"rich", "matplotlib", "mavmission.mavlink"},
+    ),
     "cli": (own(*STAGES) | {"mavmission", "mavmission.pipeline"}, {"mavsdk"}),
 }
 #: The sans-IO state machines and the frame codec touch no socket; the ground-station side
@@ -101,8 +106,17 @@ def test_shared_modules_import_no_stage() -> None:
 
 
 def test_the_job_does_not_import_the_cli() -> None:
-    bad = sorted(n for n in imports_of(PKG / "pipeline.py") if under(n, own("cli")))
+    bad = sorted(n for n in imports_of(PKG / "pipeline.py") if under(n, own("cli", "batch")))
     assert not bad
+
+
+def test_only_the_batch_package_imports_dask() -> None:
+    users = {
+        str(p.relative_to(PKG))
+        for p in PKG.rglob("*.py")
+        if any(under(n, {"distributed", "dask"}) for n in imports_of(p))
+    }
+    assert users <= {"batch/engine.py", "batch/job.py"}
 
 
 def _prints(path: Path) -> bool:

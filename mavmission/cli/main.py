@@ -657,6 +657,184 @@ def _print_job(source: str, report: Any, *, dry_run: bool) -> None:
         print("  upload: skipped (--dry-run)")
 
 
+# --------------------------------------------------------------------------- batch
+
+
+def _add_batch(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "batch",
+        help="plan many maps on a Dask cluster (local cores or a real cluster)",
+        description=(
+            "Run the main job (as `plan`, without upload) on every map given or found "
+            "(*.yaml, *.yml) in a folder, on Dask: a LocalCluster of one process per core, or "
+            "the cluster at --scheduler. Writes OUTDIR/<map name>/ (mission files and "
+            "result.json, the `plan --json` object) and OUTDIR/summary.csv and summary.json. "
+            "Exit 0 when every map got a mission, 2 if any map was bad input, else 3 if any "
+            "had no path, else 1 if a map failed (its worker died twice); 4 when the "
+            "scheduler cannot be reached or goes away. "
+            "Needs `pip install 'mavmission[batch]'`."
+        ),
+    )
+    p.add_argument("maps", nargs="+", metavar="MAP_OR_DIR", help="map files or folders of maps")
+    p.add_argument("-o", "--out-dir", required=True, metavar="OUTDIR", help="where to write")
+    p.add_argument(
+        "--workers", type=int, default=None, metavar="N", help="local workers (default: cores)"
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="use the Dask cluster whose scheduler is at ADDRESS (tcp://HOST:PORT) instead "
+        "of a local one",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip maps whose result.json exists for the same map text and options",
+    )
+    p.add_argument("--json", action="store_true", help="print summary.json instead of a table")
+    p.add_argument(
+        "--algorithm", choices=("optimal", "seed"), default=None, help="override the maps'"
+    )
+    p.add_argument(
+        "--turn-cost", type=_nonneg_float, default=None, metavar="X", help="cost of one turn"
+    )
+    p.add_argument(
+        "--time-limit",
+        type=_pos_float,
+        default=None,
+        metavar="S",
+        help="planner budget per map in seconds (default: each map's planner.time_limit)",
+    )
+    p.add_argument(
+        "--map-timeout",
+        type=_pos_float,
+        default=300.0,
+        metavar="S",
+        help="give up on a map still running S seconds after it started and restart its "
+        "worker (default 300; the planner normally stops itself at its time limit)",
+    )
+    p.add_argument(
+        "--files",
+        default="plan",
+        metavar="LIST",
+        help="mission files per map, comma-separated from plan, wpl, geojson (default: plan)",
+    )
+    p.add_argument("--plot", action="store_true", help="also draw each plan to plan.png")
+    p.add_argument(
+        "--fence",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="geofence from the obstacles and bounds (default: on)",
+    )
+    p.add_argument(
+        "--altitude-frame",
+        choices=("relative", "amsl"),
+        default=None,
+        help="altitude reference of the items (default: each map's)",
+    )
+    p.set_defaults(handler=_cmd_batch)
+
+
+class _BatchView:
+    """Batch progress: a rich bar (done / failed / running, ETA) on a TTY, else tenths."""
+
+    def __init__(self) -> None:
+        self._bar: Any = None
+        self._task: Any = None
+        self._last_tenth = -1
+        if sys.stderr.isatty():
+            from rich.console import Console
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self._bar = Progress(
+                TextColumn("batch"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.fields[counts]}"),
+                TimeElapsedColumn(),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                console=Console(stderr=True),
+            )
+            self._bar.start()
+            self._task = self._bar.add_task("batch", total=None, counts="")
+
+    def __call__(self, progress: Any) -> None:
+        counts = f"failed {progress.failed}, running {progress.running}"
+        total = max(progress.total, 1)
+        if self._bar is not None:
+            self._bar.update(self._task, completed=progress.done, total=total, counts=counts)
+            return
+        tenth = (10 * progress.done) // total
+        if tenth != self._last_tenth and progress.done:
+            self._last_tenth = tenth
+            sys.stderr.write(
+                f"mavmission: batch: {progress.done}/{progress.total} done, {counts}\n"
+            )
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    import json
+
+    from mavmission.batch.engine import BatchOptions
+    from mavmission.batch.job import run_batch
+
+    options = BatchOptions(
+        algorithm=args.algorithm,
+        turn_cost=args.turn_cost,
+        time_limit=args.time_limit,
+        fence=args.fence,
+        altitude_frame=args.altitude_frame,
+        files=tuple(f.strip() for f in args.files.split(",") if f.strip()),
+        plot=args.plot,
+    )
+    view = _BatchView()
+    try:
+        report = run_batch(
+            args.maps,
+            args.out_dir,
+            options,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            resume=args.resume,
+            map_timeout=args.map_timeout,
+            on_progress=view,
+        )
+    finally:
+        view.close()
+    if args.json:
+        print(json.dumps(report.summary, allow_nan=False))
+    else:
+        _print_batch(report.summary, report.rows, report.written)
+    return report.exit_code
+
+
+def _print_batch(doc: dict[str, Any], rows: list[Any], written: list[str]) -> None:
+    from mavmission.cli.tables import print_batch
+
+    print_batch(rows)
+    c = doc["counts"]
+    resumed = f", {doc['resumed']} resumed" if doc["resumed"] else ""
+    print(
+        f"batch: {doc['maps']} maps: {c['ok']} ok, {c['timeout']} timeout, "
+        f"{c['no_path']} no path, {c['bad_input']} bad input, {c['failed']} failed{resumed}; "
+        f"{doc['wall_s']:.1f} s on {doc['workers']} workers ({doc['cluster']})"
+    )
+    print(f"wrote: {', '.join(written)}")
+
+
 def _add_demo(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser(
         "demo",
@@ -751,6 +929,7 @@ _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_download,
     _add_clear,
     _add_fake_autopilot,
+    _add_batch,
     _add_demo,
 ]
 

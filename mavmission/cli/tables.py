@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 from rich.console import Console
 from rich.table import Table
@@ -11,7 +13,7 @@ from mavmission.mission.geodesy import e7_to_deg
 from mavmission.mission.items import Mission, MissionItem
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, command_name, frame_name
 
-__all__ = ["mission_tables", "print_mission"]
+__all__ = ["mission_tables", "print_batch", "print_mission"]
 
 
 def _p(value: float) -> str:
@@ -66,3 +68,41 @@ def print_mission(mission: Mission, *, title: str, console: Console | None = Non
     )
     for table in mission_tables(mission):
         out.print(table)
+
+
+#: A batch table lists every map up to this many; beyond, only the maps without "ok".
+BATCH_TABLE_ROWS = 40
+
+
+def print_batch(rows: Sequence[Any], *, console: Console | None = None) -> None:
+    """The batch summary as a table: every map for small batches, the problems for big ones."""
+    out = console or Console()
+    if console is None and not out.is_terminal:
+        out = Console(width=160)
+    shown = list(rows)
+    title = "batch"
+    if len(shown) > BATCH_TABLE_ROWS:
+        shown = [r for r in rows if r.status != "ok"][:BATCH_TABLE_ROWS]
+        if not shown:
+            return
+        title = f"batch: the first {len(shown)} maps without status ok (all in summary.csv)"
+    table = Table(title=title, title_justify="left")
+    for name in ("map", "status", "cost", "turns", "gap", "plan s", "worker", "error"):
+        table.add_column(name, justify="left" if name in ("map", "status", "error") else "right")
+
+    def num(v: float | None, spec: str) -> str:
+        return "-" if v is None else format(v, spec)
+
+    for r in shown:
+        worker = "resumed" if r.resumed else r.worker.removeprefix("tcp://")
+        table.add_row(
+            r.name,
+            r.status,
+            num(r.cost, ".2f"),
+            "-" if r.turns is None else str(r.turns),
+            num(r.gap, ".3f"),
+            num(r.plan_s, ".2f"),
+            worker,
+            r.error,
+        )
+    out.print(table)
