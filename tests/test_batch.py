@@ -28,7 +28,7 @@ from mavmission.batch.engine import (
     collect_maps,
     plan_map,
 )
-from mavmission.cli.main import main
+from mavmission.cli import main
 from mavmission.errors import InputError
 from tests.batchkit import (
     BAD_MAP,
@@ -370,7 +370,7 @@ def test_a_map_over_its_hard_timeout_is_reported_and_its_worker_freed(tmp_path: 
 def test_without_distributed_batch_says_how_to_install_it(tmp_path: Path) -> None:
     code = (
         "import sys; sys.modules['distributed'] = None\n"
-        "from mavmission.cli.main import main\n"
+        "from mavmission.cli import main\n"
         f"raise SystemExit(main(['batch', {str(MISSIONS / 'demo.yaml')!r}, '-o', "
         f"{str(tmp_path / 'out')!r}]))"
     )
@@ -383,7 +383,7 @@ def test_without_distributed_batch_says_how_to_install_it(tmp_path: Path) -> Non
 def test_cli_start_up_does_not_import_dask() -> None:
     code = (
         "import sys, mavmission.batch.engine, mavmission.batch.output\n"
-        "from mavmission.cli.main import build_parser\n"
+        "from mavmission.cli import build_parser\n"
         "build_parser()\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')))"
     )
