@@ -71,7 +71,10 @@ def test_a_goal_enclosed_by_overlapping_polygons_is_proved_fast_and_named() -> N
 
 def test_a_goal_cut_off_by_the_workspace_is_proved() -> None:
     # Two rooms joined by a neck 0.8 m wide: narrower than twice the inflation.
-    ring = "[[-12, -5], [-1, -5], [-1, -0.4], [1, -0.4], [1, -5], [12, -5], [12, 5], [1, 5], [1, 0.4], [-1, 0.4], [-1, 5], [-12, 5]]"
+    ring = (
+        "[[-12, -5], [-1, -5], [-1, -0.4], [1, -0.4], [1, -5], [12, -5], [12, 5], [1, 5], "
+        "[1, 0.4], [-1, 0.4], [-1, 5], [-12, 5]]"
+    )
     result = plan(problem(f"bounds: {{polygon: {ring}}}\nobstacles: []\n", goal="[10, 1.4]"))
     assert result.status is PlanStatus.NO_PATH and "workspace" in result.reason
 

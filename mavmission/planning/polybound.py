@@ -38,7 +38,10 @@ __all__ = ["PolyBound", "poly_enclosure", "poly_length_bound"]
 
 TWO_PI = 2.0 * math.pi
 #: Obstacles within this distance (metres) of a relaxed path join the active set with it.
-NEIGHBOURS = 1.0
+NEIGHBOURS = 0.5
+#: The enclosure certificate looks at most this far (metres, half the window side) around
+#: the goal and the start; wider enclosures are left to the relaxation.
+ENCLOSURE_HALF = 32.0
 
 
 @dataclass
@@ -57,45 +60,71 @@ class PolyBound:
 
 
 class _Tangents:
-    """Lazy tangent graph over the active discs of a world."""
+    """Lazy tangent graph over the active discs of a world; grows with the active set.
+
+    Legs found in earlier rounds are kept: when obstacles are added, a cached leg is only
+    re-checked against the new capsules, and legs to the new discs are added."""
 
     def __init__(self, world: PolyWorld, start: Vec, goal: Vec, active: Vec) -> None:
         self.w = world
         self.start, self.goal = start, goal
-        self.active_caps = active[world.group]
-        self.discs = np.nonzero(active[world.dgroup])[0]
-        self.c = world.dc[self.discs]
-        # Tangent to discs a little larger than the (shrunk) capsules, so legs never graze.
-        self.r = np.maximum(world.dr[self.discs] - 0.5 * LB_SHRINK, 0.0)
-        self.phi = world.dphi[self.discs]
-        self.span = world.dspan[self.discs]
-        self.deps: dict[tuple[int, int], tuple[Vec, ...]] = {}
+        self.active = np.zeros(world.groups, bool)
+        self.discs = np.zeros(0, int)
+        self.c = np.zeros((0, 2))
+        self.r = np.zeros(0)
+        self.phi = np.zeros(0)
+        self.span = np.zeros(0)
+        #: Per batch of added obstacles: (first disc, end disc, sub-grid of their capsules).
+        self.batches: list[tuple[int, int, tuple[Vec, Vec]]] = []
+        self.deps: dict[tuple[int, int], tuple[tuple[Vec, ...], int]] = {}
         self.work = 0
+        self.add(active)
+
+    def add(self, active: Vec) -> None:
+        new = active & ~self.active
+        if not new.any():
+            return
+        self.active = self.active | new
+        self.index = self.w.subgrid(self.active[self.w.group])
+        d = np.nonzero(new[self.w.dgroup])[0]
+        lo = len(self.discs)
+        self.discs = np.concatenate([self.discs, d])
+        self.c = np.concatenate([self.c, self.w.dc[d]])
+        # Tangent to discs a little larger than the (shrunk) capsules, so legs never graze.
+        self.r = np.concatenate([self.r, np.maximum(self.w.dr[d] - 0.5 * LB_SHRINK, 0.0)])
+        self.phi = np.concatenate([self.phi, self.w.dphi[d]])
+        self.span = np.concatenate([self.span, self.w.dspan[d]])
+        self.batches.append((lo, len(self.discs), self.w.subgrid(new[self.w.group])))
 
     def in_cone(self, j: Vec, th: Vec) -> Vec:
         rel = np.mod(th - self.phi[j], TWO_PI)
         return np.asarray((self.span[j] >= TWO_PI - 1e-12) | (rel <= self.span[j] + 1e-9))
 
-    def _free(self, p: Vec, q: Vec) -> Vec:
+    def _free(self, p: Vec, q: Vec, index: tuple[Vec, Vec] | None = None) -> Vec:
         d = q - p
         ln = np.hypot(d[:, 0], d[:, 1])
         with np.errstate(divide="ignore", invalid="ignore"):
             u = np.where(ln[:, None] > 0, d / ln[:, None], np.array([1.0, 0.0]))
         self.work += len(p)
-        free = self.w.free_length(p, u, ln, rho=self.w.rho_lb, active=self.active_caps)
+        grid = self.index if index is None else index
+        free = self.w.free_length(p, u, ln, rho=self.w.rho_lb, index=grid)
         return np.asarray(free >= ln - 1e-9)
 
-    def legs(self, ci: Vec, ri: float, oi: int, i: int) -> tuple[Vec, Vec, Vec, Vec, Vec, Vec, Vec]:
+    def legs(
+        self, ci: Vec, ri: float, oi: int, i: int, lo: int = 0, hi: int = -1, goal: bool = True
+    ) -> tuple[Vec, ...]:
         """Free tangent legs leaving disc ``i`` (or a point, ``i = -1``) turning ``oi``: to
-        every other active disc (both turning directions) and to the goal.
+        the active discs ``lo .. hi - 1`` (both turning directions) and to the goal.
 
         Returns (departure angle, target disc (-1 = goal), target turn, arrival angle,
         length, departure point, arrival point)."""
-        m = len(self.r)
-        tj = np.concatenate([np.arange(m), np.arange(m), [-1]])
-        oj = np.concatenate([np.ones(m, int), -np.ones(m, int), [0]])
-        cj = np.concatenate([self.c, self.c, self.goal[None, :]])
-        rj = np.concatenate([self.r, self.r, [0.0]])
+        hi = len(self.r) if hi < 0 else hi
+        rng = np.arange(lo, hi)
+        tail = [-1] if goal else []
+        tj = np.concatenate([rng, rng, tail]).astype(int)
+        oj = np.concatenate([np.ones(len(rng)), -np.ones(len(rng)), [0] * len(tail)]).astype(int)
+        cj = np.concatenate([self.c[lo:hi], self.c[lo:hi], self.goal[None, :][: len(tail)]])
+        rj = np.concatenate([self.r[lo:hi], self.r[lo:hi], [0.0] * len(tail)])
         keep = tj != i
         tj, oj, cj, rj = tj[keep], oj[keep], cj[keep], rj[keep]
         delta = cj - ci
@@ -121,12 +150,22 @@ class _Tangents:
         return th_i[sel], tj[sel], oj[sel], th_j[sel], length, pi_[sel], pj[sel]
 
     def departures(self, j: int, o: int) -> tuple[Vec, ...]:
+        """Legs from disc j turning o (j = -1: from the start), brought up to date."""
         key = (j, o)
+        ci, ri = (self.start, 0.0) if j < 0 else (self.c[j], float(self.r[j]))
         got = self.deps.get(key)
         if got is None:
-            got = self.legs(self.c[j], float(self.r[j]), o, j)
-            self.deps[key] = got
-        return got
+            legs = self.legs(ci, ri, o, j)
+        else:
+            legs, version = got
+            for lo, hi, grid in self.batches[version:]:
+                if len(legs[0]):
+                    ok = self._free(legs[5], legs[6], grid)
+                    legs = tuple(x[ok] for x in legs)
+                more = self.legs(ci, ri, o, j, lo, hi, goal=False)
+                legs = tuple(np.concatenate([x, y]) for x, y in zip(legs, more, strict=True))
+        self.deps[key] = (legs, len(self.batches))
+        return legs
 
     def arc(self, j: int, o: int, th_a: float, th_d: Vec) -> Vec:
         """Arc angle from arrival ``th_a`` to each departure along disc j turning o; inf
@@ -141,7 +180,7 @@ class _Tangents:
 
     def solve(self, deadline: float, work_cap: int) -> tuple[float, list[Vec], list[int]] | None:
         """A* from start to goal; (length, polyline, contact discs) or None if cut off."""
-        start, goal = self.start, self.goal
+        _start, goal = self.start, self.goal
         heap: list[tuple[float, float, int]] = []
         nodes: list[
             tuple[int, int, float, Vec, Vec, int]
@@ -174,7 +213,7 @@ class _Tangents:
                     parent,
                 )
 
-        root = self.legs(start, 0.0, 1, -1)
+        root = self.departures(-1, 1)
         expand(0.0, root, np.zeros(len(root[0])), 0.0, -1)
         while heap:
             if time.monotonic() > deadline or self.work > work_cap:
@@ -227,7 +266,7 @@ def _cone_pos(rel: Vec | float, span: float) -> Vec:
 
 
 def poly_length_bound(
-    world: PolyWorld, start: Vec, goal: Vec, deadline: float, work: int = 400_000
+    world: PolyWorld, start: Vec, goal: Vec, deadline: float, work: int = 200_000
 ) -> PolyBound:
     """Shortest-path length among the rounded obstacles (lazy; a lower bound at any stop)."""
     active = np.zeros(world.groups, bool)
@@ -236,13 +275,12 @@ def poly_length_bound(
     if world.ring_group >= 0:
         active[world.ring_group] = True
     best = PolyBound(float(np.hypot(*(goal - start))), True, False, [start, goal])
-    spent = 0
     rounds = 0
+    graph = _Tangents(world, start, goal, active)
     while True:
         rounds += 1
-        graph = _Tangents(world, start, goal, active)
-        got = graph.solve(deadline, work - spent)
-        spent += graph.work
+        graph.add(active)
+        got = graph.solve(deadline, work)
         if got is None:
             best.rounds = rounds
             return best
@@ -259,6 +297,7 @@ def poly_length_bound(
             best.exact = True
             return best
         near = world.hits(arr[:-1], arr[1:], world.rho_lb + NEIGHBOURS)
+        active = active.copy()
         active[world.group[blocked]] = True
         active[world.group[near]] = True
 
@@ -273,7 +312,7 @@ def poly_enclosure(
     size = float(np.max(world.search_hi - world.search_lo))
     for name, p, other in (("goal", goal, start), ("start", start, goal)):
         half = 8.0
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and half < ENCLOSURE_HALF:
             half *= 2.0
             cs = max(0.5 * rho, 2.0 * half / 400.0) if rho > 0 else 2.0 * half / 400.0
             lo = np.maximum(p - half, world.search_lo)

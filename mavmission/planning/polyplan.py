@@ -39,15 +39,15 @@ __all__ = ["plan_polygons"]
 #: Lines are kept this far (metres) from the discs they are tangent to, beyond the margin.
 TANGENT_PAD = 1e-7
 #: Directions per side in a source's tangent fan.
-FAN_BINS = 1024
+FAN_BINS = 512
 #: Contact discs (within ``CONTACT`` m of a guide) that start lines, at most.
-SOURCES = 60
+SOURCES = 40
 CONTACT = 0.3
 #: More sources within ``BAND`` m of a guide on large maps.
 BAND = 1.5
 BAND_SOURCES = 120
 #: Interior lines kept for the lane search (the longest runs), start/goal lines always kept.
-MAX_LINES = 1600
+MAX_LINES = 1200
 #: Tangent lines around each contact disc (every ``ARC_STEP_DEG`` within its cone), so that
 #: a guide's arcs can always be followed by a few circumscribed corners.
 ARC_STEP_DEG = 15.0
@@ -76,6 +76,15 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
             "start or goal is closer to an obstacle than the planning margin",
         )
     budget = max(0.05, deadline - t0)
+    clock: dict[str, float] = {}
+    mark = time.monotonic()
+
+    def lap(name: str) -> None:
+        nonlocal mark
+        now = time.monotonic()
+        clock[name] = clock.get(name, 0.0) + now - mark
+        mark = now
+
     enc = poly_enclosure(world, start, goal, min(deadline, t0 + 0.25 * budget))
     if enc is not None:
         side, groups = enc
@@ -88,7 +97,9 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
             f"{side} is enclosed by obstacles {names}{more}",
             certificate="enclosure",
         )
+    lap("enclosure")
     lb = poly_length_bound(world, start, goal, min(deadline, time.monotonic() + 0.4 * budget))
+    lap("bound")
     if not lb.feasible:
         return done(
             PlanStatus.NO_PATH,
@@ -113,6 +124,10 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
     seen: set[int] = set()
     guides = [guide]
     big = world.nd > 2000
+    cache: dict[int, LineSet] = {
+        -1: _source_lines(world, start, 0.0, -1, 0),
+        -2: _source_lines(world, goal, 0.0, -1, 1),
+    }
     for _round in range(2):
         if time.monotonic() > deadline:
             break
@@ -120,13 +135,22 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
         if not len(sources) and _round:
             break
         seen.update(int(s) for s in sources)
-        lines = _line_set(world, start, goal, np.array(sorted(seen), int))
-        lines = best_lines(lines, MAX_LINES)
+        for i in sources:
+            cache[int(i)] = LineSet.concat(
+                [
+                    _source_lines(world, world.dc[i], float(world.dr[i]), int(i), 2),
+                    _arc_lines(world, int(i)),
+                ]
+            )
+        lines = best_lines(LineSet.concat(list(cache.values())), MAX_LINES)
         lines = prune_lines(lines, start, goal, best_cost, tc)
+        lap("lines")
         path = lane_search(lines, start, goal, tc, best_cost)
+        lap("lanes")
         if path is None or not world.path_free(path):
             break
         path = _polish(path, world, tc, deadline)
+        lap("polish")
         c = _cost(path, tc)
         if c < best_cost - 1e-9:
             best, best_cost = path, c
@@ -135,6 +159,8 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
     if best is not None and len(best) > 2:
         best = _polish(best, world, tc, deadline, fine=True)
         best_cost = _cost(best, tc)
+        lap("polish")
+    stats["seconds"] = {k: round(v, 3) for k, v in clock.items()}
     stats["lines_sources"] = len(seen)
     if best is None:
         status = PlanStatus.TIMEOUT if time.monotonic() >= deadline else PlanStatus.EXHAUSTED
@@ -150,14 +176,21 @@ def _cost(path: list[Vec], tc: float) -> float:
 
 
 def _polish(
-    path: list[Vec], world: PolyWorld, tc: float, deadline: float, fine: bool = False
+    path: list[Vec],
+    world: PolyWorld,
+    tc: float,
+    deadline: float,
+    fine: bool = False,
+    rounds: int = 1,
 ) -> list[Vec]:
-    from mavmission.planning.optimal import refine_path
+    """Drop vertices whose neighbours see each other and merge runs of vertices into the
+    crossing of the outer legs (the circle planner's moves); ``fine``: also slide vertices
+    (pattern search), which on these maps gains little for much time."""
+    from mavmission.planning.optimal import _drop_vertices, _merge_vertices, refine_path
 
-    if fine:
-        ref = refine_path(path, world, tc, None, deadline, rounds=2, min_step=1e-7)
-    else:
-        ref = refine_path(path, world, tc, None, deadline)
+    ref = _merge_vertices(_drop_vertices(path, world, None), world, tc, None)
+    if fine and time.monotonic() < deadline:
+        ref = refine_path(ref, world, tc, None, deadline, rounds=rounds, min_step=1e-3)
     if world.path_free(ref) and _cost(ref, tc) < _cost(path, tc):
         return ref
     return path
@@ -195,14 +228,6 @@ def _disc_gaps(world: PolyWorld, path: list[Vec]) -> tuple[Vec, Vec]:
         pos = np.where(closer, run + t * math.sqrt(dd), pos)
         run += math.sqrt(dd)
     return best, pos
-
-
-def _line_set(world: PolyWorld, start: Vec, goal: Vec, sources: Vec) -> LineSet:
-    parts = [_source_lines(world, start, 0.0, -1, 0), _source_lines(world, goal, 0.0, -1, 1)]
-    for i in sources:
-        parts.append(_source_lines(world, world.dc[i], float(world.dr[i]), int(i), 2))
-        parts.append(_arc_lines(world, int(i)))
-    return LineSet.concat(parts)
 
 
 def _tangent_radius(world: PolyWorld, r: Vec | float) -> Vec:

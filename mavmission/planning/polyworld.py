@@ -117,6 +117,12 @@ class PolyWorld:
         self.b = cat(pb, (0, 2))
         self.base = cat(prad, (0,))
         self.group = cat(pgrp, (0,), int)
+        seg = self.b - self.a
+        self.length = np.hypot(seg[:, 0], seg[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.e = np.where(
+                self.length[:, None] > 0, seg / self.length[:, None], np.array([1.0, 0.0])
+            )
         self.rho = self.base + margin
         self.rho_lb = np.maximum(self.base - LB_SHRINK, 0.0)
         #: Discs: centre, base radius, normal cone (start angle, ccw span), owning group.
@@ -236,11 +242,12 @@ class PolyWorld:
         tmax: Vec | float,
         *,
         rho: Vec | None = None,
-        active: Vec | None = None,
+        index: tuple[Vec, Vec] | None = None,
     ) -> Vec:
         """Exact free distance along each ray ``p + t u`` (unit ``u``), capped at ``tmax`` and
         at the workspace box: the first t within ``rho`` (default: planning radius) of a
-        capsule; 0 when ``p`` itself is too close. ``active``: only those capsules count."""
+        capsule; 0 when ``p`` itself is too close. ``index``: a sub-grid from :meth:`subgrid`
+        (only its capsules count)."""
         p = np.asarray(p, float).reshape(-1, 2)
         u = np.asarray(u, float).reshape(-1, 2)
         m = len(p)
@@ -265,7 +272,7 @@ class PolyWorld:
         act = np.nonzero(inside & (best > 0))[0]
         ix, iy = cell[:, 0].copy(), cell[:, 1].copy()
         tnx, tny = tnext[:, 0].copy(), tnext[:, 1].copy()
-        starts, items = self.cell_start, self.cell_items
+        starts, items = (self.cell_start, self.cell_items) if index is None else index
         while len(act):
             cid = ix[act] * self.ny + iy[act]
             s0 = starts[cid]
@@ -275,11 +282,10 @@ class PolyWorld:
                 ray = np.repeat(act, cnt)
                 ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)
                 it = items[ent]
-                if active is not None:
-                    keep = active[it]
-                    ray, it = ray[keep], it[keep]
                 if len(it):
-                    lo, hi = _capsule_intervals(p[ray], u[ray], self.a[it], self.b[it], rho_all[it])
+                    lo, hi = _capsule_intervals(
+                        p[ray], u[ray], self.a[it], self.e[it], self.length[it], rho_all[it]
+                    )
                     hit = (hi > 0) & (lo < best[ray])
                     if hit.any():
                         np.minimum.at(best, ray[hit], np.maximum(lo[hit], 0.0))
@@ -295,6 +301,15 @@ class PolyWorld:
             go &= (iy[act] >= 0) & (iy[act] < self.ny)
             act = act[go]
         return best
+
+    def subgrid(self, active: Vec) -> tuple[Vec, Vec]:
+        """The grid index restricted to the capsules where ``active`` is True."""
+        keep = active[self.cell_items]
+        counts = np.diff(self.cell_start)
+        cell_of = np.repeat(np.arange(len(counts)), counts)
+        kept = np.bincount(cell_of[keep], minlength=len(counts))
+        starts = np.concatenate([[0], np.cumsum(kept)])
+        return starts, self.cell_items[keep]
 
     def hits(self, p: Vec, q: Vec, rho: Vec | None = None) -> Vec:
         """Capsule indices within ``rho`` (default: the planning radius) of any segment p-q."""
@@ -426,48 +441,51 @@ class PolyWorld:
         return bool(self.points_ok(np.asarray(p, float))[0])
 
 
-def _capsule_intervals(p: Vec, u: Vec, a: Vec, b: Vec, rho: Vec) -> tuple[Vec, Vec]:
-    """Per row: the open interval of t where ``p + t u`` is within ``rho`` of segment a-b
-    (``lo > hi`` when the line misses the capsule). Exact: a capsule is convex, so the line
-    meets it in one interval, the union of what it meets of the two end discs and the strip."""
-    m = len(p)
-    lo = np.full(m, np.inf)
-    hi = np.full(m, -np.inf)
+def _capsule_intervals(p: Vec, u: Vec, a: Vec, e: Vec, ln: Vec, rho: Vec) -> tuple[Vec, Vec]:
+    """Per row: the open interval of t where ``p + t u`` is within ``rho`` of the segment
+    from ``a`` along unit ``e`` for ``ln`` (``lo > hi`` when the line misses the capsule).
+
+    Exact: a capsule is convex, so the line meets it in one interval: in the segment's frame
+    (along s, across h) the line is ``s = s0 + t su``, ``h = h0 + t hu``; the capsule is
+    ``|h| < rho`` with ``0 <= s <= ln`` (the strip) or within ``rho`` of either end."""
+    d0x = p[:, 0] - a[:, 0]
+    d0y = p[:, 1] - a[:, 1]
+    ex, ey = e[:, 0], e[:, 1]
+    s0 = d0x * ex + d0y * ey
+    h0 = d0y * ex - d0x * ey
+    su = u[:, 0] * ex + u[:, 1] * ey
+    hu = u[:, 1] * ex - u[:, 0] * ey
     r2 = rho * rho
-    for end in (a, b):
-        w = end - p
-        s = w[:, 0] * u[:, 0] + w[:, 1] * u[:, 1]
-        g = r2 - (w[:, 0] ** 2 + w[:, 1] ** 2 - s * s)
+    # End discs: in the frame, centres (0, 0) and (ln, 0).
+    lo = np.full(len(p), np.inf)
+    hi = np.full(len(p), -np.inf)
+    for cx in (0.0, ln):
+        wx = cx - s0
+        sp = wx * su - h0 * hu  # t of the closest approach
+        g = r2 - (wx * wx + h0 * h0 - sp * sp)
         ok = g > 0
-        h = np.sqrt(np.where(ok, g, 0.0))
-        lo = np.where(ok, np.minimum(lo, s - h), lo)
-        hi = np.where(ok, np.maximum(hi, s + h), hi)
-    e = b - a
-    ln = np.hypot(e[:, 0], e[:, 1])
-    good = ln > 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ex = np.where(good, e[:, 0] / ln, 1.0)
-        ey = np.where(good, e[:, 1] / ln, 0.0)
-        d0x, d0y = p[:, 0] - a[:, 0], p[:, 1] - a[:, 1]
-        sig0 = d0x * ex + d0y * ey
-        sigu = u[:, 0] * ex + u[:, 1] * ey
-        eta0 = -d0x * ey + d0y * ex
-        etau = -u[:, 0] * ey + u[:, 1] * ex
-        e1 = (-rho - eta0) / etau
-        e2 = (rho - eta0) / etau
-        s1 = -sig0 / sigu
-        s2 = (ln - sig0) / sigu
+        hh = np.sqrt(np.where(ok, g, 0.0))
+        lo = np.where(ok, np.minimum(lo, sp - hh), lo)
+        hi = np.where(ok, np.maximum(hi, sp + hh), hi)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        inv_h = 1.0 / hu
+        inv_s = 1.0 / su
+        e1 = (-rho - h0) * inv_h
+        e2 = (rho - h0) * inv_h
+        c1 = -s0 * inv_s
+        c2 = (ln - s0) * inv_s
     big = 1e300
-    flat_e = np.abs(etau) < 1e-15
-    elo = np.where(flat_e, np.where(np.abs(eta0) < rho, -big, big), np.minimum(e1, e2))
-    ehi = np.where(flat_e, np.where(np.abs(eta0) < rho, big, -big), np.maximum(e1, e2))
-    flat_s = np.abs(sigu) < 1e-15
-    inside_s = (sig0 >= 0) & (sig0 <= ln)
-    slo = np.where(flat_s, np.where(inside_s, -big, big), np.minimum(s1, s2))
-    shi = np.where(flat_s, np.where(inside_s, big, -big), np.maximum(s1, s2))
+    flat_h = np.abs(hu) < 1e-15
+    in_h = np.abs(h0) < rho
+    elo = np.where(flat_h, np.where(in_h, -big, big), np.minimum(e1, e2))
+    ehi = np.where(flat_h, np.where(in_h, big, -big), np.maximum(e1, e2))
+    flat_s = np.abs(su) < 1e-15
+    in_s = (s0 >= 0) & (s0 <= ln)
+    slo = np.where(flat_s, np.where(in_s, -big, big), np.minimum(c1, c2))
+    shi = np.where(flat_s, np.where(in_s, big, -big), np.maximum(c1, c2))
     t1 = np.maximum(elo, slo)
     t2 = np.minimum(ehi, shi)
-    ok = good & (t1 < t2)
+    ok = (ln > 0) & (t1 < t2)
     lo = np.where(ok, np.minimum(lo, t1), lo)
     hi = np.where(ok, np.maximum(hi, t2), hi)
     return lo, hi
