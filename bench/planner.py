@@ -27,8 +27,10 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from mavmission.errors import InputError
 from mavmission.planning.dispatch import plan
 from mavmission.planning.geometry import path_cost
+from mavmission.planning.polyworld import PolyWorld
 from mavmission.planning.problem import PlanResult, Problem
 from mavmission.planning.spatial import Obstacles
 from mavmission.world.mapfile import load_map
@@ -64,7 +66,7 @@ def run_ompl(problem: Problem, name: str, budgets: Sequence[float]) -> list[Row]
     except Exception:
         pass
     dim = problem.dim
-    obs = Obstacles.from_problem(problem)
+    obs: Any = PolyWorld(problem) if problem.has_polygons else Obstacles.from_problem(problem)
     lo, hi = obs.search_lo, obs.search_hi
     space = ob.RealVectorStateSpace(dim)
     bounds = ob.RealVectorBounds(dim)
@@ -118,7 +120,7 @@ def run_ompl(problem: Problem, name: str, budgets: Sequence[float]) -> list[Row]
     return rows
 
 
-def _greedy_drop(pts: list[tuple[float, ...]], obs: Obstacles) -> list[tuple[float, ...]]:
+def _greedy_drop(pts: list[tuple[float, ...]], obs: Any) -> list[tuple[float, ...]]:
     i = 1
     while i < len(pts) - 1:
         if obs.segment_free(pts[i - 1], pts[i + 1]):
@@ -174,6 +176,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             have_ompl = True
         except ImportError as exc:
             print(f"ompl: cannot import ({exc}); skipped", file=sys.stderr)
+    refs = _references(Path(args.maps) / "BASELINES.md")
     current = None
     header: list[str] = []
     for path in files:
@@ -184,10 +187,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = [Row("optimal", t_opt, opt.waypoints, "" if opt.found else opt.status.value)]
         if have_seed:
             sp = replace(problem, time_limit=args.seed_time)
-            seed, t_seed = median_time(lambda p=sp: plan(p, "seed"), runs)
-            rows.append(
-                Row("seed", t_seed, seed.waypoints, "" if seed.found else seed.status.value)
-            )
+            try:
+                seed, t_seed = median_time(lambda p=sp: plan(p, "seed"), runs)
+                rows.append(
+                    Row("seed", t_seed, seed.waypoints, "" if seed.found else seed.status.value)
+                )
+            except InputError:
+                rows.append(Row("seed", 0.0, (), "refused: polygons"))
         if have_ompl:
             for name in ("RRTstar", "PRMstar", "BITstar"):
                 rows.extend(run_ompl(problem, name, budgets))
@@ -195,8 +201,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             current = family
             header = [r.method for r in rows]
             print(f"\n### {family}\n")
-            print("| N | LB | " + " | ".join(header) + " |")
-            print("|---|---|" + "---|" * len(header))
+            extra = " best ref | <= ref |" if refs else ""
+            print("| N | LB | " + " | ".join(header) + " |" + extra)
+            print("|---|---|" + "---|" * len(header) + ("---|---|" if refs else ""))
         lb_text = (
             f"{lb:.1f}"
             if math.isfinite(lb)
@@ -206,13 +213,64 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         n = re.search(r"N(\d+)", path.name)
         cells = [fmt(r, problem, lb) for r in rows]
+        if refs:
+            ref = refs.get(path.stem)
+            if ref is None:
+                cells += ["-", "proved" if opt.status.value == "no_path" else "-"]
+            else:
+                ok = opt.found and opt.cost <= ref + 0.005
+                cells += [f"{ref:.2f}", "yes" if ok else f"NO (+{opt.cost - ref:.2f})"]
         print(
             f"| {n.group(1) if n else path.stem} | {lb_text} | " + " | ".join(cells) + " |",
             flush=True,
         )
     print()
     print(f"cells: cost (turns) xCOST/LB, time (median of {runs}); machine: {os.cpu_count()} cores")
+    print(f"reference computation: {reference_seconds():.3f} s; load average: {_load()}")
     return 0
+
+
+def _references(baselines: Path) -> dict[str, float]:
+    """Per map: the cheapest cost any reference method reached, from a BASELINES.md table
+    whose header names ``best_known`` (cells ``cost (turns) time``; "better: X" counts)."""
+    if not baselines.is_file():
+        return {}
+    out: dict[str, float] = {}
+    in_table = False
+    for line in baselines.read_text().splitlines():
+        if line.startswith("|") and "best_known" in line:
+            in_table = True
+            continue
+        if not in_table or not line.startswith("|"):
+            in_table = in_table and line.startswith("|")
+            continue
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) < 5 or cells[0].startswith("---"):
+            continue
+        costs = [float(m) for c in cells[4:] for m in re.findall(r"(?:^|better: )([0-9.]+) \(", c)]
+        if costs:
+            out[cells[0]] = min(costs)
+    return out
+
+
+def reference_seconds() -> float:
+    """A fixed numpy workload, timed beside the planners so that loaded runs can be compared."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    a = rng.random((300, 300))
+    t = time.perf_counter()
+    for _ in range(20):
+        a = np.tanh(a @ a.T / 300.0)
+        np.sort(rng.random(200_000))
+    return time.perf_counter() - t
+
+
+def _load() -> str:
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "unknown"
 
 
 def _family(name: str) -> str:
