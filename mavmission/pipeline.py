@@ -33,6 +33,8 @@ class JobOptions:
     turn_cost: float | None = None
     time_limit: float | None = None
     fence: bool = True
+    #: Merge and simplify polygon fences to fit the vehicle's fence storage.
+    fence_simplify: bool = False
     altitude_frame: str | None = None
     plan_file: str | None = None
     wpl_file: str | None = None
@@ -125,7 +127,11 @@ def run_job(
 
     t0 = time.perf_counter()
     mission = build_mission(
-        spec, result.waypoints, fence=options.fence, altitude_frame=options.altitude_frame
+        spec,
+        result.waypoints,
+        fence=options.fence,
+        altitude_frame=options.altitude_frame,
+        fence_simplify=options.fence_simplify,
     )
     timings["build"] = time.perf_counter() - t0
 
@@ -140,6 +146,7 @@ def run_job(
             options.plot_file,
             title=spec.name,
             raw_radii=spec.radii(),
+            world=spec,
         )
         report.plot = os.fspath(options.plot_file)
     report.files = export_files(
@@ -175,6 +182,7 @@ def run_job(
                     result.waypoints,
                     fence=options.fence,
                     altitude_frame=options.altitude_frame,
+                    fence_simplify=options.fence_simplify,
                 )
                 report.warnings.append(
                     f"the map says firmware {mission.firmware} but the vehicle on "

@@ -1,16 +1,21 @@
-"""Regenerate the generated example maps (dense field, trap, enclosed goal, sphere field).
+"""Regenerate the generated example maps (dense field, trap, enclosed goal, sphere field,
+and the city block with its GeoJSON buildings, QGroundControl fence and KML no-fly zone).
 
 Deterministic: ``python missions/make_examples.py`` rewrites the same files byte for byte.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import random
 from pathlib import Path
 
+import pymap3d
+
 HERE = Path(__file__).parent
 ORIGIN = "{lat: 47.397742, lon: 8.545594, alt: 488.0}"
+LAT0, LON0, ALT0 = 47.397742, 8.545594, 488.0
 
 
 def fmt(values: tuple[float, ...]) -> str:
@@ -129,7 +134,156 @@ mission: {{takeoff_altitude: 20, speed: 6, acceptance_radius: 2, end: rtl}}
     write("sphere-field.yaml", header, obstacles)
 
 
+def geo(x: float, y: float) -> tuple[float, float]:
+    """Local metres -> (lat, lon) around the examples' origin, rounded to ~1 mm."""
+    lat, lon, _ = pymap3d.enu2geodetic(x, y, 0.0, LAT0, LON0, ALT0)
+    return round(float(lat), 8), round(float(lon), 8)
+
+
+def city_block() -> None:
+    """Nine 30 m blocks and 10 m streets; buildings in GeoJSON (one with a courtyard, one
+    lower than the flight altitude), a QGroundControl fence (the workspace and a crane) and a
+    KML no-fly zone over the hospital's helipad block."""
+    rng = random.Random(17)
+    features = []
+    k = 0
+    for bx in range(3):
+        for by in range(3):
+            if (bx, by) == (1, 1):
+                continue  # the hospital block: the KML no-fly zone covers it
+            x0, y0 = 10 + 40 * bx, 10 + 40 * by
+            if (bx, by) == (2, 2):  # a terrace: three houses wall to wall
+                for part in range(3):
+                    px, depth = x0 + 3 + 8 * part, rng.uniform(9, 12)
+                    ring = [
+                        (px, y0 + 4),
+                        (px + 8, y0 + 4),
+                        (px + 8, y0 + 4 + depth),
+                        (px, y0 + 4 + depth),
+                    ]
+                    coords = [[geo(x, y)[1], geo(x, y)[0]] for x, y in [*ring, ring[0]]]
+                    features.append(
+                        {
+                            "type": "Feature",
+                            "properties": {"name": f"terrace {part}", "height": 30.0},
+                            "geometry": {"type": "Polygon", "coordinates": [coords]},
+                        }
+                    )
+                continue
+            for part in range(1 if (bx, by) == (0, 0) else 2):
+                w = rng.uniform(8, 12)
+                h = rng.uniform(18, 26)
+                px = x0 + rng.uniform(1, 3) + part * 15
+                py = y0 + rng.uniform(1, 3)
+                ring = [(px, py), (px + w, py), (px + w, py + h), (px, py + h)]
+                if (bx, by, part) == (2, 0, 0):  # an L-shaped hall
+                    ring = [
+                        (px, py),
+                        (px + w, py),
+                        (px + w, py + 8),
+                        (px + 4, py + 8),
+                        (px + 4, py + h),
+                        (px, py + h),
+                    ]
+                height = round(rng.uniform(26, 45), 1)
+                if (bx, by, part) == (0, 2, 1):
+                    height = 8.0  # a garage: lower than the 25 m flight altitude
+                coords = [[geo(x, y)[1], geo(x, y)[0]] for x, y in [*ring, ring[0]]]
+                rings = [coords]
+                if (bx, by, part) == (0, 1, 0):  # a courtyard (a hole: flown around anyway)
+                    cx, cy = px + w / 2, py + h / 2
+                    hole = [(cx - 2, cy - 3), (cx - 2, cy + 3), (cx + 2, cy + 3), (cx + 2, cy - 3)]
+                    rings.append([[geo(x, y)[1], geo(x, y)[0]] for x, y in [*hole, hole[0]]])
+                features.append(
+                    {
+                        "type": "Feature",
+                        "properties": {"name": f"building {k}", "height": height},
+                        "geometry": {"type": "Polygon", "coordinates": rings},
+                    }
+                )
+                k += 1
+    doc = {"type": "FeatureCollection", "features": features}
+    (HERE / "city-block-buildings.geojson").write_text(json.dumps(doc, indent=1) + "\n")
+
+    # The fence the operator drew in QGroundControl 4 (saved as QGC saves a plan): the
+    # inclusion polygon is the flying area, the exclusion circle a tower crane.
+    area = [(-15, -15), (140, -15), (140, 60), (130, 140), (-15, 140)]
+    plan = {
+        "fileType": "Plan",
+        "geoFence": {
+            "circles": [
+                {
+                    "circle": {"center": list(geo(45, 85)), "radius": 2.5},
+                    "inclusion": False,
+                    "version": 1,
+                }
+            ],
+            "polygons": [
+                {"inclusion": True, "polygon": [list(geo(x, y)) for x, y in area], "version": 1}
+            ],
+            "version": 2,
+        },
+        "groundStation": "QGroundControl",
+        "mission": {
+            "cruiseSpeed": 15,
+            "firmwareType": 12,
+            "globalPlanAltitudeMode": 1,
+            "hoverSpeed": 5,
+            "items": [],
+            "plannedHomePosition": [LAT0, LON0, ALT0],
+            "vehicleType": 2,
+            "version": 2,
+        },
+        "rallyPoints": {"points": [], "version": 2},
+        "version": 1,
+    }
+    (HERE / "city-block-fence.plan").write_text(json.dumps(plan, indent=4, sort_keys=True) + "\n")
+
+    helipad = [(48, 48), (72, 48), (72, 72), (48, 72)]
+    coords = " ".join(f"{geo(x, y)[1]},{geo(x, y)[0]},0" for x, y in [*helipad, helipad[0]])
+    kml = f"""<?xml version="1.0" encoding="UTF-8"?>
+<kml xmlns="http://www.opengis.net/kml/2.2">
+  <Document>
+    <name>city-block no-fly zones</name>
+    <Folder>
+      <name>hospital</name>
+      <Placemark>
+        <name>helipad approach</name>
+        <Polygon>
+          <outerBoundaryIs>
+            <LinearRing>
+              <coordinates>{coords}</coordinates>
+            </LinearRing>
+          </outerBoundaryIs>
+        </Polygon>
+      </Placemark>
+    </Folder>
+  </Document>
+</kml>
+"""
+    (HERE / "city-block-nofly.kml").write_text(kml)
+    header = f"""# A city block: buildings from a GeoJSON file (one with a courtyard, one lower
+# than the flight altitude), the flying area and a crane from a QGroundControl fence, and
+# a KML no-fly zone over the hospital's helipad. Fly from one corner of the street grid
+# to the opposite one.
+version: 1
+name: city-block
+origin: {ORIGIN}
+start: [4, 4]
+goal: [126, 126]
+altitude: 25
+vehicle: {{radius: 0.5, firmware: px4}}
+safety_margin: 1.5
+planner: {{algorithm: optimal, turn_cost: 10}}
+mission: {{takeoff_altitude: 25, speed: 5, acceptance_radius: 1, end: land}}
+include: [city-block-buildings.geojson, city-block-fence.plan, city-block-nofly.kml]
+obstacles: []
+"""
+    (HERE / "city-block.yaml").write_text(header)
+
+
 if __name__ == "__main__":
+    city_block()
     dense_field()
     trap()
     enclosed()

@@ -6,13 +6,18 @@ docs/formats.md before committing.
 
 from __future__ import annotations
 
+import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
+import shapely
 
+from mavmission.files.geojson import to_geojson
 from mavmission.files.qgcplan import from_plan, to_plan
 from mavmission.files.wpl import from_wpl, to_wpl
 from mavmission.planning.geometry import check_path
+from mavmission.world.imports import load_obstacles
 from tests.missionkit import FIRMWARES, GOLDEN, MAPS, PATHS, mission_for, spec_for
 
 CASES = [(m, fw, fence) for m in MAPS for fw in FIRMWARES for fence in (True, False)]
@@ -61,8 +66,56 @@ def test_golden_paths_are_collision_free(name: str) -> None:
     spec = spec_for(name)
     result = check_path(PATHS[name], spec.centers(), spec.inflated_radii())
     assert result.ok, result.reason
+    # Polygons, corridors and a polygon workspace, exactly (GEOS distances), every obstacle
+    # counted even if it is lower than the flight altitude.
+    track = shapely.LineString(PATHS[name])
+    for poly in spec.polygons:
+        assert track.distance(shapely.Polygon(poly.vertices)) >= spec.inflation, poly.label
+    for cor in spec.corridors:
+        gap = track.distance(shapely.LineString(cor.points)) - cor.radius
+        assert gap >= spec.inflation, cor.label
+    if spec.bounds is not None and spec.bounds.polygon is not None:
+        ring = shapely.Polygon(spec.bounds.polygon)
+        assert ring.contains(track) and track.distance(ring.exterior) >= spec.inflation
 
 
 def test_every_example_map_has_a_golden_path() -> None:
     examples = sorted(p.stem for p in (GOLDEN.parent.parent / "missions").glob("*.yaml"))
     assert examples == MAPS
+
+
+def test_geojson_golden_with_polygons_corridors_and_a_workspace(update_golden: bool) -> None:
+    spec = spec_for("city-block")
+    text = to_geojson(spec, PATHS["city-block"], mission_for("city-block", "px4", True))
+    _check(GOLDEN / "city-block.px4.geojson", text, update_golden)
+    kinds = [f["geometry"]["type"] for f in json.loads(text)["features"]]
+    assert kinds.count("Polygon") == len(spec.polygons) + len(spec.obstacles) + 1
+
+
+@pytest.mark.parametrize(
+    "name", ["city-block-buildings.geojson", "city-block-fence.plan", "city-block-nofly.kml"]
+)
+def test_importer_golden(name: str, update_golden: bool) -> None:
+    """What each example obstacle file becomes around the city block's origin."""
+    layer = load_obstacles(GOLDEN.parent.parent / "missions" / name, spec_for("city-block").origin)
+
+    def pts(points: Sequence[Sequence[float]]) -> list[list[float]]:
+        return [[round(v, 6) for v in p] for p in points]
+
+    doc = {
+        "polygons": [
+            {"index": p.index, "name": p.name, "height": p.height, "vertices": pts(p.vertices)}
+            for p in layer.polygons
+        ],
+        "circles": [
+            {"index": c.index, "name": c.name, "center": pts([c.center])[0], "radius": c.radius}
+            for c in layer.circles
+        ],
+        "corridors": [
+            {"index": c.index, "name": c.name, "points": pts(c.points), "radius": c.radius}
+            for c in layer.corridors
+        ],
+        "workspace": None if layer.workspace is None else pts(layer.workspace),
+        "notes": list(layer.notes),
+    }
+    _check(GOLDEN / f"{name}.imported.json", json.dumps(doc, indent=1) + "\n", update_golden)

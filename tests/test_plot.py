@@ -164,3 +164,25 @@ def test_plots_a_seed_result_without_bounds(tmp_path: Path) -> None:
     out = tmp_path / "seed.png"
     plot_plan(problem, result, out, raw_radii=np.array([9.0, 29.0]))
     assert len(out.read_bytes()) > 10_000
+
+
+def test_polygons_are_drawn_inside_their_rounded_inflated_outline(tmp_path: Path) -> None:
+    from mavmission.world.mapfile import parse_map
+
+    spec = parse_map(
+        "version: 1\norigin: {lat: 47.4, lon: 8.5}\nstart: [0, 0]\ngoal: [100, 0]\n"
+        "altitude: 30\nsafety_margin: 2\n"
+        "bounds: {polygon: [[-10, -40], [110, -40], [110, 40], [50, 20], [-10, 40]]}\n"
+        "obstacles:\n  - {polygon: [[40, -5], [60, -5], [60, 10], [40, 10]], name: hall}\n"
+        "  - {polygon: [[70, 20], [80, 20], [80, 30]], height: 5, name: shed}\n",
+        "m.yaml",
+    )
+    problem = Problem(start=spec.start, goal=spec.goal, centers=np.zeros((0, 2)), radii=np.zeros(0))
+    out = tmp_path / "plan.svg"
+    plot_plan(problem, result_2d(), out, world=spec)
+    svg = ET.parse(out).getroot()
+    ns = "{http://www.w3.org/2000/svg}"
+    paths = [p.get("d", "") for p in svg.iter(f"{ns}path")]
+    # hall: 4-vertex body and a rounded outline (16 segments per quarter, 4 corners); the
+    # shed is flown over (5 m + 2 m < 30 m): an outline only; the workspace ring.
+    assert len(paths) > 10 and any(d.count("L") >= 60 for d in paths)

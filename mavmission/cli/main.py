@@ -634,6 +634,13 @@ def _add_plan(sub: argparse._SubParsersAction[_Parser]) -> None:
         "already on the vehicle stays: `mavmission clear URL` removes it",
     )
     p.add_argument(
+        "--fence-simplify",
+        action="store_true",
+        help="merge overlapping polygon fences and cut their vertices to fit the vehicle's "
+        "fence storage; every simplified zone still covers its obstacles and stays inside "
+        "their inflated outline",
+    )
+    p.add_argument(
         "--altitude-frame",
         choices=("relative", "amsl"),
         default=None,
@@ -662,6 +669,7 @@ def _job_options(args: argparse.Namespace) -> Any:
         turn_cost=args.turn_cost,
         time_limit=args.time_limit,
         fence=args.fence,
+        fence_simplify=args.fence_simplify,
         altitude_frame=args.altitude_frame,
         plan_file=args.output,
         wpl_file=args.wpl,

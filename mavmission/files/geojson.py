@@ -1,8 +1,11 @@
 """GeoJSON (RFC 7946) export of a planned mission, for any map viewer.
 
 Features: the planned path (LineString), the home point, every positional mission item
-(Point), every obstacle as a polygon approximating its circle (or a sphere's horizontal
-section through its centre) with the exact centre and radii as properties, and the bounds.
+(Point), every circle obstacle as a polygon approximating it (or a sphere's horizontal
+section through its centre) with the exact centre and radii as properties, every polygon
+obstacle as drawn, every corridor as its centre line with ``radius`` (the form
+:mod:`mavmission.world.geojson_import` reads back), and the bounds (a polygon workspace with
+``inclusion: true``).
 Coordinates are ``[lon, lat]`` (GeoJSON order, unlike .plan's ``[lat, lon]``); path and
 waypoint points add a third value, the altitude in metres AMSL.
 """
@@ -11,12 +14,13 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections.abc import Sequence
 from typing import Any
 
 from mavmission.mission.items import Mission
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, MavFrame, command_name, frame_name
-from mavmission.world.geodesy import e7_to_deg, enu_to_geodetic
+from mavmission.world.geodesy import e7_to_deg, enu_to_geodetic, enu_to_geodetic_many
 from mavmission.world.mapfile import MapSpec
 
 __all__ = ["CIRCLE_VERTICES", "to_geojson"]
@@ -27,6 +31,11 @@ CIRCLE_VERTICES = 36
 
 def _r(value: float) -> float:
     return round(value, 9)
+
+
+def _file_name(source: str | None) -> str | None:
+    """The file an obstacle came from, without the directories of this machine."""
+    return None if source is None else os.path.basename(source)
 
 
 def _feature(geometry: dict[str, Any], properties: dict[str, Any]) -> dict[str, Any]:
@@ -110,21 +119,58 @@ def to_geojson(spec: MapSpec, path: Sequence[Sequence[float]], mission: Mission)
             "inflated_radius_m": inflated,
         }
         features.append(_feature({"type": "Polygon", "coordinates": [ring]}, props))
-    if spec.bounds is not None:
-        (x0, y0), (x1, y1) = spec.bounds.min[:2], spec.bounds.max[:2]
-        ring = []
-        for e, n in ((x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)):
-            lat, lon, _ = enu_to_geodetic(e, n, 0.0, origin)
-            ring.append([_r(lon), _r(lat)])
+
+    def lon_lat(points: Sequence[Sequence[float]]) -> list[list[float]]:
+        geo = enu_to_geodetic_many(
+            [p[0] for p in points], [p[1] for p in points], [0.0] * len(points), origin
+        )
+        return [[_r(lon), _r(lat)] for lat, lon, _ in geo]
+
+    for poly in spec.polygons:
         features.append(
             _feature(
-                {"type": "Polygon", "coordinates": [ring]},
+                {"type": "Polygon", "coordinates": [lon_lat([*poly.vertices, poly.vertices[0]])]},
                 {
-                    "kind": "bounds",
-                    "min_enu_m": list(spec.bounds.min),
-                    "max_enu_m": list(spec.bounds.max),
+                    "kind": "obstacle",
+                    "index": poly.index,
+                    "name": poly.name,
+                    "shape": "polygon",
+                    "source": _file_name(poly.source),
+                    "height": poly.height,
+                    "flown_over": spec.flies_over(poly.height),
+                    "inflation_m": spec.inflation,
                 },
             )
+        )
+    for cor in spec.corridors:
+        features.append(
+            _feature(
+                {"type": "LineString", "coordinates": lon_lat(cor.points)},
+                {
+                    "kind": "obstacle",
+                    "index": cor.index,
+                    "name": cor.name,
+                    "shape": "corridor",
+                    "source": _file_name(cor.source),
+                    "height": cor.height,
+                    "flown_over": spec.flies_over(cor.height),
+                    "radius": cor.radius,
+                    "inflation_m": spec.inflation,
+                },
+            )
+        )
+    if spec.bounds is not None:
+        (x0, y0), (x1, y1) = spec.bounds.min[:2], spec.bounds.max[:2]
+        corners = spec.bounds.polygon or ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+        box: dict[str, Any] = {
+            "kind": "bounds",
+            "min_enu_m": list(spec.bounds.min),
+            "max_enu_m": list(spec.bounds.max),
+        }
+        if spec.bounds.polygon is not None:
+            box["inclusion"] = True
+        features.append(
+            _feature({"type": "Polygon", "coordinates": [lon_lat([*corners, corners[0]])]}, box)
         )
     doc = {"type": "FeatureCollection", "features": features}
     return json.dumps(doc, indent=1, allow_nan=False) + "\n"

@@ -1,5 +1,9 @@
 """Draw a planning problem and its result to PNG or SVG (matplotlib, no display needed).
 
+Polygon and corridor obstacles (from the map, ``world``) are drawn as the obstacle itself
+and its inflated outline, the exact Minkowski sum with a disc: rounded corners (shapely's
+buffer, 16 segments per quarter circle). A polygon workspace is drawn as its ring.
+
 Obstacles are drawn as one ``EllipseCollection`` per layer (inflated outline, and optionally the
 raw circle inside), so a 5000-obstacle map renders in about a second. The figure is rendered to
 memory and written atomically: an error never leaves a half-written image behind. 3D problems
@@ -16,13 +20,15 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.collections import EllipseCollection
+from matplotlib.collections import EllipseCollection, PolyCollection
 from matplotlib.figure import Figure
+from matplotlib.patches import Polygon as PolygonPatch
 from matplotlib.patches import Rectangle
 
 from mavmission.atomic import write_bytes_atomic
 from mavmission.errors import InputError
 from mavmission.planning.problem import PlanResult, Problem
+from mavmission.world.mapfile import MapSpec
 
 __all__ = ["PLOT_FORMATS", "plot_plan", "plot_title"]
 
@@ -47,12 +53,15 @@ def plot_plan(
     *,
     title: str | None = None,
     raw_radii: np.ndarray | None = None,
+    world: MapSpec | None = None,
 ) -> None:
     """Render ``problem`` and ``result`` to ``path`` (``.png`` or ``.svg``, by suffix).
 
     ``raw_radii`` (same order as the obstacles) draws each un-inflated circle inside its
-    inflated outline. Raises :class:`InputError` naming the file for an unknown suffix, a
-    wrong ``raw_radii`` length, or a file that cannot be written.
+    inflated outline. ``world`` (the map) adds its polygons and corridors, each inside its
+    rounded inflated outline, and its polygon workspace. Raises :class:`InputError` naming
+    the file for an unknown suffix, a wrong ``raw_radii`` length, or a file that cannot be
+    written.
     """
     target = Path(path)
     fmt = PLOT_FORMATS.get(target.suffix.lower())
@@ -67,7 +76,7 @@ def plot_plan(
     n = len(problem.radii)
     if raw_radii is not None and len(raw_radii) != n:
         raise InputError(f"{target}: raw_radii has {len(raw_radii)} values for {n} obstacles")
-    data = _render(problem, result, fmt, title, raw_radii)
+    data = _render(problem, result, fmt, title, raw_radii, world)
     try:
         write_bytes_atomic(target, data)
     except OSError as exc:
@@ -94,6 +103,7 @@ def _render(
     fmt: str,
     title: str | None,
     raw_radii: np.ndarray | None,
+    world: MapSpec | None = None,
 ) -> bytes:
     # Figure without pyplot: no global state, no GUI backend, safe in threads and tests.
     dim = problem.dim
@@ -103,8 +113,9 @@ def _render(
     centers = np.asarray(problem.centers, float).reshape(-1, dim)
     radii = np.asarray(problem.radii, float)
     waypoints = np.asarray(result.waypoints, float).reshape(-1, dim)
+    shapes = _world_shapes(world) if world is not None and dim == 2 else None
     for ax, (i, j) in zip(axes, views, strict=True):
-        _draw_view(ax, problem, centers, radii, raw_radii, waypoints, i, j)
+        _draw_view(ax, problem, centers, radii, raw_radii, waypoints, i, j, shapes)
     if dim == 3:
         axes[0].set_title("top view (x-y)")
         axes[1].set_title("side view (x-z)")
@@ -133,6 +144,7 @@ def _draw_view(
     waypoints: np.ndarray,
     i: int,
     j: int,
+    shapes: _Shapes | None = None,
 ) -> None:
     names = "xyz"
     if len(radii):
@@ -146,7 +158,24 @@ def _draw_view(
             if inner.any():
                 ax.add_collection(_circles(ax, offsets[inner], raw[inner], _RAW, "none", 2))
     box = _view_box(problem, i, j)
-    if box is not None:
+    if shapes is not None:
+        _draw_shapes(ax, shapes)
+        if shapes.workspace is not None:
+            ring = np.asarray(shapes.workspace)
+            box = (tuple(ring.min(axis=0)), tuple(ring.max(axis=0)))
+    if shapes is not None and shapes.workspace is not None:
+        ax.add_patch(
+            PolygonPatch(
+                shapes.workspace,
+                closed=True,
+                fill=False,
+                edgecolor="0.3",
+                linestyle="--",
+                linewidth=1.0,
+                zorder=0,
+            )
+        )
+    elif box is not None:
         (x0, y0), (x1, y1) = box
         ax.add_patch(
             Rectangle(
@@ -185,6 +214,9 @@ def _draw_view(
     ax.plot(start[i], start[j], "o", color="#1e9e3a", markersize=9, zorder=5, label="start")
     ax.plot(goal[i], goal[j], "*", color="#d62728", markersize=14, zorder=5, label="goal")
     lo, hi = _limits(problem, centers, radii, waypoints, i, j, box)
+    if shapes is not None and shapes.extent is not None and box is None:
+        lo = np.minimum(lo, shapes.extent[0])
+        hi = np.maximum(hi, shapes.extent[1])
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
@@ -192,6 +224,99 @@ def _draw_view(
     ax.set_ylabel(f"{names[j]} (m)")
     ax.grid(True, linewidth=0.3, alpha=0.5)
     ax.legend(loc="upper left", fontsize=8)
+
+
+class _Shapes:
+    """The map's polygons and corridors as drawable rings: raw and inflated outlines."""
+
+    def __init__(
+        self,
+        raw: list[np.ndarray],
+        inflated: list[np.ndarray],
+        workspace: np.ndarray | None,
+        low: list[np.ndarray],
+    ) -> None:
+        self.raw = raw
+        self.inflated = inflated
+        self.workspace = workspace
+        #: Obstacles the path flies over (lower than the flight altitude): outline only.
+        self.low = low
+        rings = raw + inflated + low
+        self.extent = (
+            None
+            if not rings
+            else (
+                np.min([r.min(axis=0) for r in rings], axis=0),
+                np.max([r.max(axis=0) for r in rings], axis=0),
+            )
+        )
+
+
+def _world_shapes(world: MapSpec) -> _Shapes:
+    import shapely
+
+    raw: list[np.ndarray] = []
+    inflated: list[np.ndarray] = []
+    low: list[np.ndarray] = []
+    pad = world.inflation
+    for poly in world.polygons:
+        if world.flies_over(poly.height):
+            low.append(np.asarray(poly.vertices, float))
+            continue
+        geom = shapely.Polygon(poly.vertices)
+        raw.append(np.asarray(poly.vertices, float))
+        if pad > 0:
+            inflated.append(_exterior(geom.buffer(pad, quad_segs=16)))
+    for cor in world.corridors:
+        line = shapely.LineString(cor.points)
+        body = _exterior(line.buffer(cor.radius, quad_segs=16))
+        if world.flies_over(cor.height):
+            low.append(body)
+            continue
+        raw.append(body)
+        if pad > 0:
+            inflated.append(_exterior(line.buffer(cor.radius + pad, quad_segs=16)))
+    workspace = None
+    if world.bounds is not None and world.bounds.polygon is not None:
+        workspace = np.asarray(world.bounds.polygon, float)
+    return _Shapes(raw, inflated, workspace, low)
+
+
+def _exterior(geom: object) -> np.ndarray:
+    import shapely
+
+    assert isinstance(geom, shapely.Polygon)
+    return np.asarray(geom.exterior.coords, float)[:-1]
+
+
+def _draw_shapes(ax: Axes, shapes: _Shapes) -> None:
+    if shapes.inflated:
+        outline = PolyCollection(
+            shapes.inflated,
+            facecolors=_INFLATED,
+            edgecolors=_INFLATED_EDGE,
+            linewidths=0.6,
+            zorder=1,
+        )
+        outline.set_rasterized(len(shapes.inflated) > _RASTER_ABOVE)
+        ax.add_collection(outline)
+    if shapes.raw:
+        body = PolyCollection(
+            shapes.raw, facecolors=_RAW, edgecolors="none", linewidths=0.0, zorder=2
+        )
+        body.set_rasterized(len(shapes.raw) > _RASTER_ABOVE)
+        ax.add_collection(body)
+    if shapes.low:
+        ax.add_collection(
+            PolyCollection(
+                shapes.low,
+                facecolors="none",
+                edgecolors=_RAW,
+                linestyles="dotted",
+                linewidths=0.8,
+                zorder=2,
+            )
+        )
 
 
 def _circles(

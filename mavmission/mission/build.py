@@ -6,8 +6,10 @@ NAV_WAYPOINT per path vertex after the start, then the end action (RTL, LAND at 
 nothing). Flavours differ only in the home item: ArduPilot's list starts with home at seq 0
 (the vehicle overwrites it with its real home), PX4's has no home item. Commands without a
 position (DO_CHANGE_SPEED, RTL) use MAV_FRAME_MISSION on both, because PX4 refuses them in
-a global frame. The geofence (exclusion circles for obstacles, an inclusion polygon for the
-bounds) is a second line of defence the autopilot enforces in flight.
+a global frame. The geofence (exclusion circles for circles, exclusion polygons for polygons
+and corridors, an inclusion polygon for the bounds) is a second line of defence the
+autopilot enforces in flight; no fence zone reaches outside its inflated obstacle, so the
+planned path never breaches one.
 
 Altitudes: 2D maps fly at the map's ``altitude`` above home. 3D vertices are converted
 exactly (pymap3d), so z is the WGS84 height of the planned point above the origin's
@@ -67,12 +69,15 @@ def build_mission(
     *,
     fence: bool = True,
     altitude_frame: str | None = None,
+    fence_simplify: bool = False,
 ) -> Mission:
     """Mission for ``spec.vehicle.firmware`` flying ``path`` (local ENU, start and goal included).
 
     ``altitude_frame`` overrides ``spec.mission.altitude_frame`` ("relative" or "amsl").
-    ``fence=False`` leaves the fence list empty. Raises ``ValueError`` when the path does
-    not fit the map (wrong dimension, fewer than 2 vertices, not from start to goal).
+    ``fence=False`` leaves the fence list empty; ``fence_simplify`` merges and simplifies the
+    polygon fences to fit a vehicle's storage (:mod:`mavmission.mission.fence`). Raises
+    ``ValueError`` when the path does not fit the map (wrong dimension, fewer than 2
+    vertices, not from start to goal).
     """
     points = _check_path(spec, path)
     frame_name = spec.mission.altitude_frame if altitude_frame is None else altitude_frame
@@ -192,13 +197,17 @@ def build_mission(
 
     fence_items: list[MissionItem] = []
     if fence:
-        fence_items = _fence(spec, points, warnings)
+        fence_items = _fence(spec, points, warnings, fence_simplify)
         capacity = FENCE_CAPACITY[spec.vehicle.firmware]
         if len(fence_items) > capacity:
+            polygons = sum(
+                1 for it in fence_items if it.command == MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+            )
+            hint = "" if fence_simplify or not polygons else ", try --fence-simplify"
             warnings.append(
-                f"the geofence has {len(fence_items)} items but {spec.vehicle.firmware} usually "
-                f"stores at most {capacity}; the vehicle may reject it (fly with --no-fence, or "
-                "merge obstacles)"
+                f"the geofence has {len(fence_items)} items ({polygons} polygon vertices) but "
+                f"{spec.vehicle.firmware} usually stores at most {capacity}; the vehicle may "
+                f"reject it (fly with --no-fence{hint}, or merge obstacles)"
             )
 
     return Mission(
@@ -364,32 +373,50 @@ def _crossed_footprints(spec: MapSpec, points: Sequence[Sequence[float]]) -> lis
 
 
 def _fence(
-    spec: MapSpec, points: Sequence[tuple[float, ...]], warnings: list[str]
+    spec: MapSpec,
+    points: Sequence[tuple[float, ...]],
+    warnings: list[str],
+    simplify: bool = False,
 ) -> list[MissionItem]:
-    """Bounds -> one inclusion polygon (first); obstacles -> exclusion circles (inflated)."""
+    """Bounds -> one inclusion polygon (first); polygons and corridors -> exclusion polygons
+    (see :mod:`mavmission.mission.fence`); circles -> exclusion circles (inflated)."""
     origin = spec.origin
     out: list[MissionItem] = []
 
-    def vertex(e: float, n: float) -> tuple[int, int]:
-        lat, lon, _ = enu_to_geodetic(e, n, 0.0, origin)
-        return deg_to_e7(lat, limit=90.0), deg_to_e7(lon)
+    def polygon_items(rings: Sequence[Sequence[tuple[float, float]]], command: int) -> None:
+        flat = [v for ring in rings for v in ring]
+        geo = enu_to_geodetic_many(
+            [v[0] for v in flat], [v[1] for v in flat], np.zeros(len(flat)), origin
+        )
+        at = 0
+        for ring in rings:
+            for lat, lon, _ in geo[at : at + len(ring)]:
+                out.append(
+                    MissionItem(
+                        seq=0,
+                        frame=MavFrame.GLOBAL_INT,
+                        command=command,
+                        param1=float(len(ring)),
+                        x=deg_to_e7(lat, limit=90.0),
+                        y=deg_to_e7(lon),
+                        mission_type=MissionType.FENCE,
+                    )
+                )
+            at += len(ring)
 
     if spec.bounds is not None:
-        (x0, y0), (x1, y1) = spec.bounds.min[:2], spec.bounds.max[:2]
-        corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
-        for e, n in corners:
-            x, y = vertex(e, n)
-            out.append(
-                MissionItem(
-                    seq=0,
-                    frame=MavFrame.GLOBAL_INT,
-                    command=MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-                    param1=float(len(corners)),
-                    x=x,
-                    y=y,
-                    mission_type=MissionType.FENCE,
-                )
-            )
+        if spec.bounds.polygon is not None:
+            ring: Sequence[tuple[float, float]] = spec.bounds.polygon
+        else:
+            (x0, y0), (x1, y1) = spec.bounds.min[:2], spec.bounds.max[:2]
+            ring = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+        polygon_items([ring], MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION)
+    low: list[str] = []
+    if spec.polygons or spec.corridors:
+        polygon_items(
+            _exclusion_rings(spec, points, warnings, low, simplify),
+            MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+        )
     skipped: list[int] = []
     if spec.dim == 3:
         # A fence circle is a column from the ground up: a 3D path may pass over or under a
@@ -402,8 +429,11 @@ def _fence(
     skip = set(skipped)
     centers = spec.centers()
     geo = enu_to_geodetic_many(centers[:, 0], centers[:, 1], np.zeros(len(radii)), origin)
-    for ob, r, (lat, lon, _) in zip(spec.obstacles, radii, geo, strict=True):
-        if ob.index in skip:
+    for k, (ob, r, (lat, lon, _)) in enumerate(zip(spec.obstacles, radii, geo, strict=True)):
+        if k in skip:
+            continue
+        if spec.flies_over(ob.height):
+            low.append(ob.label)
             continue
         x, y = deg_to_e7(lat, limit=90.0), deg_to_e7(lon)
         out.append(
@@ -423,4 +453,63 @@ def _fence(
             f"passes over or under them (a fence circle is a full-height column); first: "
             f"{spec.obstacles[skipped[0]].label}"
         )
+    if low:
+        warnings.append(
+            f"{len(low)} obstacle(s) lower than the flight altitude (height + inflation below "
+            f"{spec.altitude:g} m) left out of the geofence, which is a full-height column; "
+            f"first: {low[0]}"
+        )
     return [it.with_seq(i) for i, it in enumerate(out)]
+
+
+def _exclusion_rings(
+    spec: MapSpec,
+    points: Sequence[tuple[float, ...]],
+    warnings: list[str],
+    low: list[str],
+    simplify: bool,
+) -> list[tuple[tuple[float, float], ...]]:
+    """Exclusion polygons for the map's polygons and corridors, each covering its obstacle
+    and inside its inflated outline (so the planned path never breaches one)."""
+    import shapely
+
+    from mavmission.mission.fence import Shape, exact_zone, simplify_zones
+
+    shapes: list[Shape] = []
+    for poly in spec.polygons:
+        if spec.flies_over(poly.height):
+            low.append(poly.label)
+        else:
+            shapes.append((poly.vertices, 0.0, poly.label))
+    for cor in spec.corridors:
+        if spec.flies_over(cor.height):
+            low.append(cor.label)
+        else:
+            shapes.append((cor.points, cor.radius, cor.label))
+    if simplify:
+        zones = simplify_zones(shapes, spec.inflation)
+    else:
+        zones = []
+        unfenced = []
+        for shape in shapes:
+            exact = exact_zone(shape, spec.inflation)
+            zones.extend(exact)
+            if not exact:
+                unfenced.append(shape[2])
+        if unfenced:
+            warnings.append(
+                f"{len(unfenced)} corridor(s) left out of the geofence: no polygon fits between "
+                f"the corridor and its inflated outline at inflation {spec.inflation:g} m "
+                f"(first: {unfenced[0]}); raise the safety margin to fence them"
+            )
+    track = shapely.LineString([p[:2] for p in points])
+    rings = []
+    for zone in zones:
+        if shapely.Polygon(zone.ring).buffer(-1e-6).intersects(track):
+            warnings.append(
+                f"the planned path crosses the fence polygon of {zone.labels[0]}; left out of "
+                "the geofence so the vehicle does not breach it on its own route"
+            )
+            continue
+        rings.append(zone.ring)
+    return rings

@@ -104,7 +104,9 @@ class ObstacleLayer:
             (len(self.corridors), "corridor"),
         ]
         kinds = ", ".join(f"{n} {what}{'s' if n != 1 else ''}" for n, what in parts if n)
-        text = f"{self.count} obstacles" + (f" ({kinds})" if kinds else "")
+        text = f"{self.count} obstacle{'' if self.count == 1 else 's'}" + (
+            f" ({kinds})" if kinds else ""
+        )
         if self.workspace is not None:
             text += f", workspace polygon of {len(self.workspace)} vertices"
         return text

@@ -183,6 +183,16 @@ class MapSpec:
         """What is added to every obstacle radius: vehicle radius plus safety margin."""
         return self.vehicle.radius + self.safety_margin
 
+    def flies_over(self, height: float | None) -> bool:
+        """Whether a 2D path at ``altitude`` clears an obstacle of ``height`` (metres above
+        the origin) from above: its height plus the inflation is below the altitude."""
+        return (
+            self.dim == 2
+            and height is not None
+            and self.altitude is not None
+            and height + self.inflation < self.altitude
+        )
+
     def centers(self) -> np.ndarray:
         """Obstacle centres as an (N, dim) float array."""
         if not self.obstacles:
