@@ -140,6 +140,21 @@ def geo(x: float, y: float) -> tuple[float, float]:
     return round(float(lat), 8), round(float(lon), 8)
 
 
+def qt_json(value: object, indent: int = 0) -> str:
+    """JSON as QGroundControl writes it (Qt's QJsonDocument::Indented): keys sorted, four
+    spaces, integral numbers without a fraction, empty arrays and objects on two lines."""
+    pad, inner = "    " * indent, "    " * (indent + 1)
+    if isinstance(value, dict):
+        items = [f"{inner}{json.dumps(k)}: {qt_json(value[k], indent + 1)}" for k in sorted(value)]
+        return "{\n" + ",\n".join(items) + ("\n" if items else "") + pad + "}"
+    if isinstance(value, list):
+        items = [inner + qt_json(v, indent + 1) for v in value]
+        return "[\n" + ",\n".join(items) + ("\n" if items else "") + pad + "]"
+    if isinstance(value, float) and value.is_integer():
+        return str(int(value))
+    return json.dumps(value)
+
+
 def city_block() -> None:
     """Nine 30 m blocks and 10 m streets; buildings in GeoJSON (one with a courtyard, one
     lower than the flight altitude), a QGroundControl fence (the workspace and a crane) and a
@@ -237,7 +252,7 @@ def city_block() -> None:
         "rallyPoints": {"points": [], "version": 2},
         "version": 1,
     }
-    (HERE / "city-block-fence.plan").write_text(json.dumps(plan, indent=4, sort_keys=True) + "\n")
+    (HERE / "city-block-fence.plan").write_text(qt_json(plan) + "\n")
 
     helipad = [(48, 48), (72, 48), (72, 72), (48, 72)]
     coords = " ".join(f"{geo(x, y)[1]},{geo(x, y)[0]},0" for x, y in [*helipad, helipad[0]])

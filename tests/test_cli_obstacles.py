@@ -166,3 +166,18 @@ def test_plan_without_a_map_around_a_building(
     args = ["plan", "--start", f"{START[0]},{START[1]}", "--goal", f"{GOAL[0]},{GOAL[1]}"]
     args += ["--altitude", "30", "--obstacles", str(buildings), "--json"]
     assert main(args) == 0
+
+
+def test_plan_the_city_block_with_a_simplified_fence(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    root = Path(__file__).resolve().parent.parent
+    out = tmp_path / "city.plan"
+    args = ["plan", str(root / "missions" / "city-block.yaml"), "--fence-simplify", "-o", str(out)]
+    assert main([*args, "--json"]) == 0
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert result["mission"]["fence_items"] <= 64  # PX4's default fence storage
+    assert "usually stores at most" not in captured.err
+    mission = from_plan(out.read_text(), str(out))
+    assert mission.fence[0].command == MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION

@@ -172,3 +172,25 @@ def test_simplify_merges_a_terrace_and_fits_the_city_block_into_px4() -> None:
     assert len(plain.fence) > FENCE_CAPACITY["px4"] >= len(simple.fence)
     assert any("try --fence-simplify" in w for w in plain.warnings)
     assert not any("usually stores at most" in w for w in simple.warnings)
+
+
+def test_a_corridor_next_to_a_building_is_simplified_and_still_covered() -> None:
+    line = [(0.0, 0.0), (30.0, 0.0), (30.0, 20.0)]
+    house = _rectangle(5.0, 3.0, 10.0, 6.0)
+    zones = simplify_zones([(line, 1.0, "wire"), (house, 0.0, "house")], 2.0)
+    zone = next(z for z in zones if "wire" in z.labels)
+    for a, b in itertools.pairwise(line):
+        for t in (0.0, 0.5, 1.0):
+            c = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
+            for k in range(32):
+                angle = 2 * math.pi * k / 32
+                assert _inside_or_on((c[0] + math.cos(angle), c[1] + math.sin(angle)), zone.ring)
+    for p in _ring_samples(zone.ring):
+        gap = _polyline_distance(p, line)
+        if "house" in zone.labels and point_in_polygon(p, house):
+            gap = 0.0
+        assert gap <= 1.0 + 2.0 + 1e-6 or (
+            "house" in zone.labels
+            and min(point_segment_distance(p, house[k], house[(k + 1) % 4]) for k in range(4))
+            <= 2.0 + 1e-6
+        )
