@@ -108,8 +108,8 @@ def dask_cluster(workers: int, log_dir: Path, timeout: float = 60.0) -> Iterator
     """Real ``dask scheduler`` and ``dask worker`` processes on 127.0.0.1; yields the address.
 
     Both are started as docs/batch.md says: ``--preload mavmission_entry`` (pymavlink's
-    ``bin/mavmission.py`` would shadow the package otherwise) and the scheduler setting of
-    ``SCHEDULER_CONFIG``. Each runs in its own process
+    ``bin/mavmission.py`` would shadow the package otherwise) and ``allowed-failures`` 1.
+    Each runs in its own process
     group, so stopping it stops the nanny's worker processes too.
     """
     from distributed import Client

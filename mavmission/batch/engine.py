@@ -333,10 +333,21 @@ def plan_many(
         yield from _Run(own, opts, map_timeout, on_progress, total).run(items)
 
 
-#: The scheduler setting a batch wants: a map whose worker died gets one more try. A
-#: ``LocalCluster`` gets it; on a cluster of your own, the client enforces it (it cancels a
-#: third start), and setting it there too saves that third worker (docs/batch.md).
-SCHEDULER_CONFIG = {"distributed.scheduler.allowed-failures": MAX_ATTEMPTS - 1}
+#: Dask settings for a batch's ``LocalCluster`` (docs/batch.md gives them for a cluster of
+#: your own). A map whose worker died gets one more try (on other clusters the client
+#: enforces it too: it cancels a third start). And no ``MALLOC_TRIM_THRESHOLD_`` for the
+#: workers: Dask's default (64 kB) fixes glibc's mmap threshold, so every numpy array over
+#: 128 kB is mapped and unmapped again, and the planner needed 1.5x the CPU time of the
+#: same job in a plain process (measured: 7.6 s against 5.1 s for four maps). And a quieter
+#: worker event loop (no statistical profiler every 10 ms, a 1 s tick and memory check):
+#: its wake-ups take the GIL from the planner; -10 % CPU time per map, measured.
+CLUSTER_CONFIG: dict[str, Any] = {
+    "distributed.scheduler.allowed-failures": MAX_ATTEMPTS - 1,
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 def local_cluster(workers: int | None = None) -> Any:
@@ -344,7 +355,7 @@ def local_cluster(workers: int | None = None) -> Any:
     import dask
     from distributed import LocalCluster
 
-    with dask.config.set(SCHEDULER_CONFIG):
+    with dask.config.set(CLUSTER_CONFIG):
         return LocalCluster(
             n_workers=workers or os.cpu_count() or 1,
             threads_per_worker=1,
