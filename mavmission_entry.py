@@ -40,4 +40,24 @@ def dask_setup(worker: object) -> None:
         shadow = os.path.join(folder, "mavmission.py")
         if os.path.isfile(shadow) and not os.path.isdir(os.path.join(folder, "mavmission")):
             _drop_shadow(folder)
+    _undo_malloc_trim()
     import mavmission.batch.engine  # noqa: F401  (fail at start-up, not on the first map)
+
+
+def _undo_malloc_trim() -> None:
+    """Give glibc back a large mmap threshold when Dask's nanny set ``MALLOC_TRIM_THRESHOLD_``.
+
+    Setting that variable (Dask's default for workers: 65536) freezes glibc's mmap threshold
+    at 128 kB, so every numpy array above it is mapped and unmapped again: the planner took
+    1.5x the CPU time of a plain process. 32 MiB is glibc's own dynamic maximum on 64-bit.
+    """
+    if "MALLOC_TRIM_THRESHOLD_" not in os.environ or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None)
+        libc.mallopt(-3, 32 * 1024 * 1024)  # M_MMAP_THRESHOLD
+        libc.mallopt(-1, 64 * 1024 * 1024)  # M_TRIM_THRESHOLD
+    except (OSError, AttributeError):
+        return

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import math
 import os
 import queue
 import tempfile
@@ -406,6 +407,7 @@ class _Run:
         self.done = 0
         self.failed = 0
         self.started = 0
+        self._threads_now, self._threads_at = 1, -math.inf
 
     def run(self, items: Iterator[MapInput | MapOutcome]) -> Iterator[MapOutcome]:
         self.client.subscribe_topic(self.topic, self._on_start)
@@ -441,8 +443,13 @@ class _Run:
             self.client.unsubscribe_topic(self.topic)
 
     def _threads(self) -> int:
-        workers = self.client.scheduler_info().get("workers", {})
-        return max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
+        """Worker threads on the cluster (it may grow or shrink), asked at most once a second."""
+        now = time.monotonic()
+        if now - self._threads_at > 1.0:
+            workers = self.client.scheduler_info().get("workers", {})
+            self._threads_now = max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
+            self._threads_at = now
+        return self._threads_now
 
     def _submit(self, item: MapInput) -> None:
         key = f"mavmission-plan-{item.name}-{uuid.uuid4().hex[:12]}"
