@@ -111,7 +111,7 @@ def run_job(
         parse_url(options.upload_url)  # a bad URL is bad input: fail before planning
     for target in (options.plan_file, options.wpl_file):
         if target is not None:
-            file_kind(target)
+            file_kind(target, writing=True)
     for target in _outputs(options):
         _check_writable(target)
     timings: dict[str, float] = {}

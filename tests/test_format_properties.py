@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -12,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mavmission.errors import MissionFileError
+from mavmission.files.missionfile import render_mission
 from mavmission.files.qgcplan import from_plan, to_plan
 from mavmission.files.wpl import from_wpl, to_wpl
 from mavmission.mission.items import Mission, MissionItem
@@ -141,6 +143,94 @@ def test_mutated_plans_parse_or_fail_cleanly(
         from_plan(json.dumps(doc), "fuzz.plan")
     except MissionFileError as exc:
         assert str(exc).startswith("fuzz.plan")
+
+
+# Other tools' files (tests/corpus): surveys, terrain modes, version-1 sections, old items.
+_CORPUS = Path(__file__).resolve().parent / "corpus"
+_FOREIGN_PLANS = {
+    name: json.loads((_CORPUS / name).read_text(encoding="utf-8"))
+    for name in (
+        "mavsdk/qgroundcontrol_sample_with_survey.plan",
+        "handwritten/corridor-scan.plan",
+        "qgroundcontrol/PX4SITL-PX4-MultiRotor.plan",
+        "handwritten/plan-v1-geofence-rally.plan",
+        "qgroundcontrol/SectionTest.plan",
+        "qgroundcontrol/OldFileFormat.mission",
+        "teams/uci-uav-forge-mission.plan",
+    )
+}
+_FOREIGN_PATHS = [(name, p) for name, doc in _FOREIGN_PLANS.items() for p in _paths(doc)[1:]]
+_FOREIGN_WPLS = [
+    (_CORPUS / name).read_text(encoding="utf-8")
+    for name in (
+        "ardupilot-shape/space-separated-spline.txt",
+        "ardupilot-shape/seq-gap.txt",
+        "ardupilot-shape/fence-list.txt",
+        "ardupilot-shape/fence-legacy-latlon.txt",
+        "ardupilot-shape/rally-legacy.txt",
+        "ardupilot-shape/home-frame3-comments.txt",
+        "mavsdk/mission_planner_sample.txt",
+        "handwritten/qgc-wpl-120.txt",
+    )
+]
+
+
+def _written_or_refused(mission: Mission) -> None:
+    """Whatever was read can be written, or is refused with a MissionFileError."""
+    for suffix in (".plan", ".waypoints"):
+        with contextlib.suppress(MissionFileError):
+            render_mission(f"out{suffix}", mission)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.sampled_from(_FOREIGN_PATHS), json_values, st.booleans())
+def test_mutated_foreign_plans_parse_or_fail_cleanly(
+    where: tuple[str, tuple[Any, ...]], value: Any, delete: bool
+) -> None:
+    name, path = where
+    doc = json.loads(json.dumps(_FOREIGN_PLANS[name]))
+    node = doc
+    for key in path[:-1]:
+        node = node[key]
+    if delete:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    try:
+        mission = from_plan(json.dumps(doc), "fuzz.plan")
+    except MissionFileError as exc:
+        assert str(exc).startswith("fuzz.plan")
+        return
+    _written_or_refused(mission)
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    st.sampled_from(range(len(_FOREIGN_WPLS))),
+    st.integers(0, 12),
+    st.integers(0, 13),
+    st.text(alphabet="0123456789.-+eEnaifRALY \t#x", max_size=10),
+    st.sampled_from(["\n", "\r\n"]),
+)
+def test_mutated_foreign_wpls_parse_or_fail_cleanly(
+    which: int, line: int, column: int, value: str, newline: str
+) -> None:
+    lines = _FOREIGN_WPLS[which].replace("\r\n", "\n").split("\n")
+    line = min(line, len(lines) - 1)
+    cols = lines[line].split()
+    if cols:
+        cols[min(column, len(cols) - 1)] = value
+    else:
+        cols = [value]
+    lines[line] = "\t".join(cols)
+    try:
+        mission = from_wpl(newline.join(lines), "fuzz.txt", firmware="ardupilot")
+    except MissionFileError as exc:
+        assert str(exc).startswith("fuzz.txt")
+        return
+    _written_or_refused(mission)
+    with contextlib.suppress(MissionFileError):
+        from_wpl(newline.join(lines), "fuzz.txt", firmware="px4")
 
 
 @settings(max_examples=300, deadline=None)

@@ -51,14 +51,6 @@ BAD_PLANS: dict[str, tuple[str, str]] = {
     "missing geoFence": (_edit(lambda d: d.pop("geoFence")), "geoFence: required"),
     "missing rallyPoints": (_edit(lambda d: d.pop("rallyPoints")), "rallyPoints: required"),
     "missing mission": (_edit(lambda d: d.pop("mission")), "mission: required"),
-    "empty rallyPoints": (
-        _edit(lambda d: d.update(rallyPoints={})),
-        "rallyPoints.version: required",
-    ),
-    "fence version 1": (
-        _edit(lambda d: d["geoFence"].update(version=1)),
-        "geoFence.version: expected 2",
-    ),
     "mission version 1": (
         _edit(lambda d: d["mission"].update(version=1)),
         "mission.version: expected 2",
@@ -87,15 +79,7 @@ BAD_PLANS: dict[str, tuple[str, str]] = {
     ),
     "complex item": (
         _edit(lambda d: _items(d).append({"type": "ComplexItem", "complexItemType": "survey"})),
-        "complex item 'survey' is not supported",
-    ),
-    "altitude mode contradicts frame": (
-        _edit(lambda d: _items(d)[0].update(AltitudeMode=2)),
-        r"items\[0\].AltitudeMode: contradicts frame 3",
-    ),
-    "altitude contradicts params": (
-        _edit(lambda d: _items(d)[0].update(Altitude=99)),
-        r"items\[0\].Altitude: contradicts params\[6\]",
+        r"TransectStyleComplexItem.Items: the survey stores no waypoints",
     ),
     "partial altitude trio": (
         _edit(lambda d: _items(d)[0].pop("AMSLAltAboveTerrain")),
@@ -116,18 +100,6 @@ BAD_PLANS: dict[str, tuple[str, str]] = {
     "home of 2": (
         _edit(lambda d: d["mission"].update(plannedHomePosition=[47.0, 8.0])),
         "plannedHomePosition: expected exactly 3",
-    ),
-    "fence circle 3-element centre": (
-        _edit(lambda d: d["geoFence"]["circles"][0]["circle"].update(center=[47.0, 8.0, 0.0])),
-        r"circles\[0\].circle.center: expected exactly 2",
-    ),
-    "fence inclusion as string": (
-        _edit(lambda d: d["geoFence"]["polygons"][0].update(inclusion="true")),
-        r"polygons\[0\].inclusion: expected true or false",
-    ),
-    "fence polygon of 2": (
-        _edit(lambda d: d["geoFence"]["polygons"][0].update(polygon=[[47.0, 8.0], [47.1, 8.0]])),
-        "at least 3 vertices",
     ),
     "huge number": (GOOD_PLAN.replace('"hoverSpeed": 8', '"hoverSpeed": 1e999'), "out of range"),
 }
@@ -156,18 +128,12 @@ def _wpl_line(n: int, column: int, value: str) -> str:
 BAD_WPLS: dict[str, tuple[str, str]] = {
     "empty": ("", "empty"),
     "json": (GOOD_PLAN, r"bad.waypoints:1: expected the header 'QGC WPL 110'"),
-    "version 120": (GOOD_WPL.replace("QGC WPL 110", "QGC WPL 120"), "only version 110"),
-    "version 100": (GOOD_WPL.replace("QGC WPL 110", "QGC WPL 100"), "only version 110"),
-    "header only": ("QGC WPL 110\n", "line 0 .* is missing"),
+    "version 100": (GOOD_WPL.replace("QGC WPL 110", "QGC WPL 100"), "110 and 120 are known"),
     "11 columns": (
         _wpl_line(2, 11, "").replace("\t\n", "\n", 1),
-        r":3: expected 12 tab-separated columns, got 11",
+        r":3: expected 12 columns separated by tabs or spaces, got 11",
     ),
-    "13 columns": (_wpl_line(2, 11, "1\t1"), r":3: expected 12 tab-separated columns, got 13"),
-    "spaces": (
-        GOOD_WPL.replace(_LINES[1], _LINES[1].replace("\t", " ")),
-        r":2: .*columns must be separated by tabs",
-    ),
+    "13 columns": (_wpl_line(2, 11, "1\t1"), r":3: expected 12 columns .*, got 13"),
     "non-numeric param": (
         _wpl_line(3, 5, "fast"),
         r":4: column 6 \(param2\): expected a number, got 'fast'",
@@ -178,14 +144,12 @@ BAD_WPLS: dict[str, tuple[str, str]] = {
     ),
     "infinite alt": (_wpl_line(2, 10, "inf"), r":3: column 11 \(altitude/z\): expected a number"),
     "float seq": (_wpl_line(2, 0, "1.0"), r":3: column 1 \(seq\): expected a whole number"),
-    "seq gap": (_wpl_line(3, 0, "7"), r":4: column 1 \(seq\): expected seq 2"),
     "lat out of range": (_wpl_line(2, 8, "91.0"), r":3: column 9 .*within \[-90, 90\]"),
     "lon out of range": (_wpl_line(2, 9, "-180.5"), r":3: column 10 .*within \[-180, 180\]"),
     "local frame": (_wpl_line(2, 2, "1"), r":3: column 3 \(frame\): unsupported frame 1"),
     "current 2": (_wpl_line(2, 1, "2"), r":3: column 2 \(current\): expected 0 or 1"),
     "autocontinue 7": (_wpl_line(2, 11, "7"), r":3: column 12 \(autocontinue\): expected 0 or 1"),
     "underscore number": (_wpl_line(2, 10, "1_5"), r":3: column 11 .*expected a number"),
-    "signed nan": (_wpl_line(2, 7, "-nan"), r":3: column 8 \(param4\): expected a number"),
 }
 
 

@@ -301,11 +301,12 @@ class _ProgressView:
 
 
 def _cmd_upload(args: argparse.Namespace) -> int:
-    from mavmission.files.missionfile import read_mission_file
+    from mavmission.files.missionfile import check_flyable, read_mission_file
     from mavmission.mavlink.protocol import type_name
     from mavmission.mavlink.transfers import upload_mission
 
     mission = read_mission_file(args.file)  # bad files fail before any socket opens
+    check_flyable(args.file, mission)
     key, timing = _link_setup(args)
     view = _ProgressView()
     try:
@@ -339,7 +340,7 @@ def _cmd_download(args: argparse.Namespace) -> int:
     from mavmission.files.missionfile import file_kind, lost_in, write_mission_file
     from mavmission.mavlink.transfers import download_mission
 
-    file_kind(args.output)  # an unknown suffix fails before any socket opens
+    file_kind(args.output, writing=True)  # an unknown suffix fails before any socket opens
     key, timing = _link_setup(args)
     view = _ProgressView()
     try:

@@ -8,7 +8,7 @@ from rich.console import Console
 from rich.table import Table
 
 from mavmission.mission.geodesy import e7_to_deg
-from mavmission.mission.items import Mission, MissionItem
+from mavmission.mission.items import ComplexItem, Mission, MissionItem
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, command_name, frame_name
 
 __all__ = ["mission_tables", "print_mission"]
@@ -26,6 +26,10 @@ def _table(title: str, items: tuple[MissionItem, ...]) -> Table:
         if it.frame in GLOBAL_FRAMES:
             lat, lon = f"{e7_to_deg(it.x):.7f}", f"{e7_to_deg(it.y):.7f}"
             alt = f"{it.z:.2f}"
+            if it.above_terrain is not None:
+                # QGroundControl's "calculated above terrain": AMSL once computed.
+                computed = "not computed" if math.isnan(it.z) else alt
+                alt = f"terrain+{it.above_terrain:g} ({computed})"
         else:
             lat = lon = alt = "-"
         table.add_row(
@@ -40,9 +44,24 @@ def _table(title: str, items: tuple[MissionItem, ...]) -> Table:
     return table
 
 
+def _complex_table(complex_items: tuple[ComplexItem, ...]) -> Table:
+    table = Table(
+        title="complex items (expanded into their stored waypoints)", title_justify="left"
+    )
+    for name in ("kind", "items", "boundary (lat, lon)"):
+        table.add_column(name, justify="left")
+    for c in complex_items:
+        corners = "; ".join(f"{lat:.7f}, {lon:.7f}" for lat, lon in c.boundary) or "-"
+        table.add_row(c.kind, f"{c.first_seq}-{c.last_seq}", corners)
+    return table
+
+
 def mission_tables(mission: Mission) -> list[Table]:
-    """One table for the mission list, and one each for fence and rally when present."""
+    """One table for the mission list, one for surveys, and one each for fence and rally
+    when present."""
     tables = [_table("mission", mission.items)]
+    if mission.complex_items:
+        tables.append(_complex_table(mission.complex_items))
     if mission.fence:
         tables.append(_table("geofence", mission.fence))
     if mission.rally:
@@ -55,11 +74,12 @@ def print_mission(mission: Mission, *, title: str, console: Console | None = Non
     out = console or Console()
     if console is None and not out.is_terminal:
         out = Console(width=160)  # pipes and files get whole names, not "NAV_WA…"
-    home = (
-        "none"
-        if mission.home is None
-        else f"{mission.home[0]:.7f}, {mission.home[1]:.7f}, {mission.home[2]:.2f} m AMSL"
-    )
+    if mission.home is None:
+        home = "none"
+    else:
+        lat, lon, alt = mission.home
+        height = "altitude unknown" if math.isnan(alt) else f"{alt:.2f} m AMSL"
+        home = f"{lat:.7f}, {lon:.7f}, {height}"
     out.print(
         f"{title}: {mission.firmware}, altitude {mission.altitude_frame}, home {home}",
         highlight=False,

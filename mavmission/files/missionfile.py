@@ -19,9 +19,11 @@ from mavmission.mission.items import Mission
 from mavmission.world.mapfile import FIRMWARES, MapSpec
 
 __all__ = [
+    "LEGACY_PLAN_SUFFIXES",
     "MAX_MISSION_BYTES",
     "PLAN_SUFFIXES",
     "WPL_SUFFIXES",
+    "check_flyable",
     "export_files",
     "file_kind",
     "lost_in",
@@ -32,21 +34,34 @@ __all__ = [
 ]
 
 PLAN_SUFFIXES = (".plan",)
+#: QGroundControl 3.0's JSON missions: read (as a .plan), never written.
+LEGACY_PLAN_SUFFIXES = (".mission",)
 WPL_SUFFIXES = (".waypoints", ".wpl", ".txt")
 #: Refuse mission files larger than this before reading them.
 MAX_MISSION_BYTES = 50 * 1024 * 1024
 
 
-def file_kind(path: str | os.PathLike[str]) -> str:
-    """``"plan"`` or ``"wpl"`` from the suffix; :class:`MissionFileError` for anything else."""
+def file_kind(path: str | os.PathLike[str], *, writing: bool = False) -> str:
+    """``"plan"`` or ``"wpl"`` from the suffix; :class:`MissionFileError` for anything else.
+
+    ``.mission`` (QGroundControl 3.0) reads as a .plan; mavmission does not write it.
+    """
     suffix = Path(path).suffix.lower()
     if suffix in PLAN_SUFFIXES:
         return "plan"
     if suffix in WPL_SUFFIXES:
         return "wpl"
+    if suffix in LEGACY_PLAN_SUFFIXES:
+        if not writing:
+            return "plan"
+        raise MissionFileError(
+            f"{os.fspath(path)}: mavmission reads QGroundControl's old .mission files but "
+            "writes .plan (which QGroundControl reads); name the output .plan"
+        )
+    known = PLAN_SUFFIXES + WPL_SUFFIXES + LEGACY_PLAN_SUFFIXES
     raise MissionFileError(
         f"{os.fspath(path)}: unknown mission file type {suffix or '(no suffix)'!r}; "
-        f"expected {', '.join(PLAN_SUFFIXES + WPL_SUFFIXES)}"
+        f"expected {', '.join(known)}"
     )
 
 
@@ -92,25 +107,80 @@ def read_mission_file(path: str | os.PathLike[str], *, firmware: str | None = No
     return from_wpl(text, source, firmware=firmware or "ardupilot")
 
 
+def check_flyable(source: str | os.PathLike[str], mission: Mission) -> None:
+    """Refuse, before any upload, what a vehicle cannot fly as the file has it.
+
+    Today that is QGroundControl's "calculated above terrain" items whose AMSL altitude the
+    file does not hold yet: only QGroundControl computes it, from its terrain data.
+    """
+    pending = mission.terrain_pending()
+    if pending:
+        raise MissionFileError(
+            f"{os.fspath(source)}: items {pending} are QGroundControl 'calculated above "
+            "terrain' altitudes that have not been computed (the file holds null); "
+            "mavmission has no terrain data to compute them. Open the plan in "
+            "QGroundControl with terrain data and save it (or upload from there), or give "
+            "those items a relative or terrain-frame altitude"
+        )
+
+
 def render_mission(path: str | os.PathLike[str], mission: Mission) -> str:
-    """The text :func:`write_mission_file` would write to ``path``."""
-    if file_kind(path) == "plan":
-        from mavmission.files.qgcplan import to_plan
+    """The text :func:`write_mission_file` would write to ``path``.
 
-        return to_plan(mission)
-    from mavmission.files.wpl import to_wpl
+    What the format cannot hold as written (an unknown fence command in a .plan, an
+    altitude still waiting for terrain data in WPL) is a :class:`MissionFileError`.
+    """
+    kind = file_kind(path, writing=True)
+    try:
+        if kind == "plan":
+            from mavmission.files.qgcplan import to_plan
 
-    return to_wpl(mission)
+            return to_plan(mission)
+        from mavmission.files.wpl import to_wpl
+
+        return to_wpl(mission)
+    except MissionFileError as exc:
+        raise MissionFileError(f"{os.fspath(path)}: cannot write this mission: {exc}") from None
+    except ValueError as exc:
+        hint = ""
+        if kind == "plan" and str(exc).startswith("fence item"):
+            hint = (
+                " (a .plan's geoFence holds only polygons, circles and a return point; a WPL "
+                "file, .waypoints or .txt, keeps the fence list as it is)"
+            )
+        raise MissionFileError(
+            f"{os.fspath(path)}: cannot write this mission: {exc}{hint}"
+        ) from None
 
 
 def lost_in(path: str | os.PathLike[str], mission: Mission) -> list[str]:
-    """What writing ``mission`` to ``path`` leaves out (WPL has no fence or rally list)."""
-    if file_kind(path) == "plan":
-        return []
+    """What writing ``mission`` to ``path`` leaves out or changes.
+
+    A WPL file holds one list (the mission, or a fence or rally list on its own); a .plan
+    holds no complex items of its own making, so surveys are written as their waypoints.
+    """
     notes = []
-    if mission.fence:
+    for c in mission.complex_items:
+        notes.append(
+            f"the {c.kind} (items {c.first_seq}-{c.last_seq}) is written as its "
+            f"{c.last_seq - c.first_seq + 1} waypoints"
+            + ("; QGroundControl cannot edit them as a survey" if file_kind(path) == "plan" else "")
+        )
+    if file_kind(path) == "plan":
+        return notes
+    from mavmission.files.wpl import wpl_list
+
+    terrain = [it.seq for it in mission.items if it.above_terrain is not None]
+    if terrain:
+        notes.append(
+            f"items {terrain} lose QGroundControl's 'calculated above terrain' mode: WPL keeps "
+            "the AMSL altitude QGroundControl computed"
+        )
+
+    listed = wpl_list(mission)
+    if mission.fence and listed is not mission.fence:
         notes.append(f"the geofence ({len(mission.fence)} items) is not stored in WPL files")
-    if mission.rally:
+    if mission.rally and listed is not mission.rally:
         notes.append(f"the rally points ({len(mission.rally)}) are not stored in WPL files")
     return notes
 

@@ -6,23 +6,27 @@ of them); SimpleItems only, ``params`` of exactly 7 with NaN as ``null`` (a ``Na
 is invalid JSON for Qt and MAVSDK); frames as QGC writes them in files (0/3/10, not the
 ``_INT`` twins); the ``AltitudeMode``/``Altitude``/``AMSLAltAboveTerrain`` trio on items
 with an altitude; ``doJumpId`` counted with home at 0 (a DO_JUMP's param1 is the target's
-doJumpId). Reader: the same rules as QGC's and MAVSDK's loaders, and every violation raises
-:class:`MissionFileError` naming the file, the JSON path and the value.
+doJumpId). Reader: what QGC's loader takes, read as QGC would upload it (surveys as their
+stored items, "calculated above terrain" altitudes kept pending, older item, fence and
+rally layouts, QGC 3.0's ``.mission``; see docs/formats.md, "Files from other tools"); what
+it refuses raises :class:`MissionFileError` naming the file, the JSON path and the value.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any, NoReturn
 
 from mavmission.errors import MissionFileError
-from mavmission.mission.build import flavour_warnings, planned_home, retarget
+from mavmission.mission.build import flavour_warnings, home_item, planned_home, retarget
 from mavmission.mission.geodesy import deg_to_e7, e7_to_deg
-from mavmission.mission.items import Mission, MissionItem, MissionType
+from mavmission.mission.items import ComplexItem, Mission, MissionItem, MissionType, local_xy
 from mavmission.mission.mavlink_enums import (
     ALTITUDE_COMMANDS,
+    FILE_FRAMES,
     GLOBAL_FRAMES,
     MavAutopilot,
     MavCmd,
@@ -70,7 +74,7 @@ def _num(value: float) -> float | int | None:
 def _coord(item: MissionItem) -> tuple[float, float]:
     if item.frame in GLOBAL_FRAMES:
         return e7_to_deg(item.x), e7_to_deg(item.y)
-    return float(item.x), float(item.y)
+    return item.file_xy or (float(item.x), float(item.y))
 
 
 def to_plan(mission: Mission) -> str:
@@ -79,7 +83,10 @@ def to_plan(mission: Mission) -> str:
     ArduPilot's seq-0 home item becomes ``plannedHomePosition`` (QGC and MAVSDK add it back
     when uploading to ArduPilot); every other item is one SimpleItem.
     """
-    home = planned_home(mission)
+    # A mission without items or home (a fence or rally list on its own) has no home to
+    # write: [null, null, null], which QGroundControl loads as "not set".
+    nothing = not mission.items and mission.home is None
+    home = (math.nan, math.nan, math.nan) if nothing else planned_home(mission)
     ardupilot = mission.firmware == "ardupilot"
     items = mission.items[1:] if ardupilot else mission.items
     # doJumpId counts with home at 0, i.e. it is the ArduPilot wire seq.
@@ -110,7 +117,13 @@ def to_plan(mission: Mission) -> str:
             ],
             "type": "SimpleItem",
         }
-        if it.command in ALTITUDE_COMMANDS and frame in _FRAME_MODE:
+        if it.above_terrain is not None and frame == MavFrame.GLOBAL:
+            # QGC's "calculated above terrain": params[6] and AMSLAltAboveTerrain hold the
+            # AMSL altitude it computed (null until it has terrain data).
+            obj["AltitudeMode"] = _MODE_CALC_TERRAIN
+            obj["Altitude"] = _num(it.above_terrain)
+            obj["AMSLAltAboveTerrain"] = _num(it.z)
+        elif it.command in ALTITUDE_COMMANDS and frame in _FRAME_MODE:
             obj["AltitudeMode"] = _FRAME_MODE[MavFrame(frame)]
             obj["Altitude"] = _num(it.z)
             obj["AMSLAltAboveTerrain"] = None
@@ -300,11 +313,13 @@ def _no_constants(name: str) -> Any:
 
 
 def from_plan(text: str, source: str = "<plan>", *, firmware: str | None = None) -> Mission:
-    """Parse ``.plan`` text into a Mission for the file's ``firmwareType``.
+    """Parse ``.plan`` text (or QGroundControl's older ``.mission``) into a Mission.
 
     ``firmware`` ("px4"/"ardupilot") is required when the file's firmwareType is neither
     PX4 (12) nor ArduPilot (3); when it differs from the file's, the mission is converted
-    (see :func:`mavmission.mission.build.retarget`). Raises :class:`MissionFileError`.
+    (see :func:`mavmission.mission.build.retarget`). What QGroundControl loads is read the
+    way it uploads it (see docs/formats.md, "Files from other tools"); what is odd but
+    flyable goes into ``Mission.warnings``. Raises :class:`MissionFileError`.
     """
     r = _Reader(source)
     if not text.strip():
@@ -328,45 +343,67 @@ def from_plan(text: str, source: str = "<plan>", *, firmware: str | None = None)
             None,
             False,
         )
-    top = r.obj(
-        data, "", ("fileType", "version", "groundStation", "mission", "geoFence", "rallyPoints")
-    )
-    if top["fileType"] != "Plan":
-        r.fail("fileType", 'expected "Plan"', top["fileType"])
-    r.integer(top["version"], "version", 1)
-    if not isinstance(top["groundStation"], str):
-        r.fail(
-            "groundStation",
-            f"expected a string, got {_kind(top['groundStation'])}",
-            top["groundStation"],
+    warnings: list[str] = []
+    if isinstance(data, dict) and "fileType" not in data and "items" in data:
+        # QGroundControl 3.0's .mission: the mission section is the whole file (its
+        # MissionController::_loadItemsFromJson converts it the same way).
+        m = r.obj(data, "", ("version", "firmwareType", "plannedHomePosition", "items"))
+        r.integer(m["version"], "version")
+        if m["version"] not in (1, 2):
+            r.fail("version", "expected 1 or 2 (an old QGroundControl .mission)", m["version"])
+        top: dict[str, Any] = {}
+        warnings.append(
+            f"{source}: read as an old QGroundControl .mission file (no fence or rally)"
         )
-    m = r.obj(
-        top["mission"], "mission", ("version", "firmwareType", "plannedHomePosition", "items")
-    )
-    r.integer(m["version"], "mission.version", 2)
-    fw_type = r.integer(m["firmwareType"], "mission.firmwareType")
+    else:
+        top = r.obj(
+            data,
+            "",
+            ("fileType", "version", "groundStation", "mission", "geoFence", "rallyPoints"),
+        )
+        if top["fileType"] != "Plan":
+            r.fail("fileType", 'expected "Plan"', top["fileType"])
+        r.integer(top["version"], "version", 1)
+        if not isinstance(top["groundStation"], str):
+            r.fail(
+                "groundStation",
+                f"expected a string, got {_kind(top['groundStation'])}",
+                top["groundStation"],
+            )
+        m = r.obj(
+            top["mission"], "mission", ("version", "firmwareType", "plannedHomePosition", "items")
+        )
+        r.integer(m["version"], "mission.version", 2)
+    where_m = "mission." if top else ""
+    fw_type = r.integer(m["firmwareType"], f"{where_m}firmwareType")
     file_firmware = {12: "px4", 3: "ardupilot"}.get(fw_type)
     if file_firmware is None and firmware is None:
         r.fail(
-            "mission.firmwareType",
+            f"{where_m}firmwareType",
             "neither PX4 (12) nor ArduPilot (3); say which with --firmware px4|ardupilot",
             fw_type,
         )
     for key in ("vehicleType", "cruiseSpeed", "hoverSpeed", "globalPlanAltitudeMode"):
         if key in m:
-            r.num(m[key], f"mission.{key}")
-    home_raw = r.arr(m["plannedHomePosition"], "mission.plannedHomePosition", 3)
+            r.num(m[key], f"{where_m}{key}")
+    home_where = f"{where_m}plannedHomePosition"
+    home_raw = m["plannedHomePosition"]
+    if isinstance(home_raw, dict) and "coordinate" in home_raw:
+        home_raw = home_raw["coordinate"]  # QGroundControl 2.x stored home as an item
+        home_where += ".coordinate"
+    home_raw = r.arr(home_raw, home_where, 3)
     home: tuple[float, float, float] | None = None
-    if all(v is not None for v in home_raw):
-        hx = r.lat(home_raw[0], "mission.plannedHomePosition[0]")
-        hy = r.lon(home_raw[1], "mission.plannedHomePosition[1]")
-        hz = r.num(home_raw[2], "mission.plannedHomePosition[2]")
+    if home_raw[0] is not None and home_raw[1] is not None:
+        hx = r.lat(home_raw[0], f"{home_where}[0]")
+        hy = r.lon(home_raw[1], f"{home_where}[1]")
+        # QGroundControl loads a null altitude as NaN: the altitude is unknown.
+        hz = r.num(home_raw[2], f"{home_where}[2]", null_ok=True)
         home = (e7_to_deg(hx), e7_to_deg(hy), hz)
     else:
         for i, v in enumerate(home_raw):
             if v is not None:
-                r.num(v, f"mission.plannedHomePosition[{i}]")
-    raw_items = r.arr(m["items"], "mission.items")
+                r.num(v, f"{home_where}[{i}]")
+    raw_items = r.arr(m["items"], f"{where_m}items")
     mode = m.get("globalPlanAltitudeMode")
     altitude_frame = "amsl" if mode == _MODE_ABSOLUTE else "relative"
 
@@ -374,45 +411,47 @@ def from_plan(text: str, source: str = "<plan>", *, firmware: str | None = None)
     assert fw is not None
     ardupilot = fw == "ardupilot"
     first_seq = 1 if ardupilot else 0
-    parsed: list[tuple[MissionItem, float | None]] = []
+    parsed: list[tuple[MissionItem, float | None, str]] = []
     jump_ids: dict[int, int] = {}
+    complex_items: list[ComplexItem] = []
     for i, raw in enumerate(raw_items):
-        item, jump_target, jump_id = _item(r, raw, f"mission.items[{i}]", first_seq + i)
-        parsed.append((item, jump_target))
-        jump_ids.setdefault(jump_id if jump_id is not None else i + 1, item.seq)
+        where = f"{where_m}items[{i}]"
+        simple = _expand(r, raw, where)
+        seq0 = first_seq + len(parsed)
+        if simple.kind is not None:
+            complex_items.append(
+                ComplexItem(simple.kind, seq0, seq0 + len(simple.objects) - 1, simple.boundary)
+            )
+        for obj, obj_where in simple.objects:
+            seq = first_seq + len(parsed)
+            item, jump_target, jump_id = _item(r, obj, obj_where, seq, warnings)
+            parsed.append((item, jump_target, obj_where))
+            jump_ids.setdefault(jump_id if jump_id is not None else len(parsed), item.seq)
     items: list[MissionItem] = []
-    for i, (item, target) in enumerate(parsed):
+    for item, target, obj_where in parsed:
         if target is not None:
             if target != int(target) or int(target) not in jump_ids:
                 r.fail(
-                    f"mission.items[{i}].params[0]",
+                    f"{obj_where}.params[0]",
                     "DO_JUMP target: no item has this doJumpId",
                     _num(target),
                 )
             item = replace(item, param1=float(jump_ids[int(target)]))
         items.append(item)
-    if ardupilot:
+    if ardupilot and (items or home is not None):
         if home is None:
             r.fail(
-                "mission.plannedHomePosition",
+                home_where,
                 "ArduPilot missions need a planned home (it becomes item 0)",
                 home_raw,
             )
         assert home is not None
-        items.insert(
-            0,
-            MissionItem(
-                seq=0,
-                frame=MavFrame.GLOBAL_INT,
-                command=MavCmd.NAV_WAYPOINT,
-                current=1,
-                x=deg_to_e7(home[0], limit=90.0),
-                y=deg_to_e7(home[1]),
-                z=home[2],
-            ),
-        )
-    fence = _read_fence(r, top["geoFence"])
-    rally = _read_rally(r, top["rallyPoints"])
+        items.insert(0, home_item(home))
+    fence: tuple[MissionItem, ...] = ()
+    rally: tuple[MissionItem, ...] = ()
+    if top:
+        fence = _section(r, _read_fence, top["geoFence"], "geoFence", warnings)
+        rally = _section(r, _read_rally, top["rallyPoints"], "rallyPoints", warnings)
     mission = Mission(
         firmware=fw,
         items=tuple(items),
@@ -420,33 +459,134 @@ def from_plan(text: str, source: str = "<plan>", *, firmware: str | None = None)
         rally=rally,
         home=home,
         altitude_frame=altitude_frame,
+        complex_items=tuple(complex_items),
     )
     if firmware is not None and firmware != fw:
-        if firmware == "ardupilot" and home is None:
+        if firmware == "ardupilot" and home is None and items:
             r.fail(
-                "mission.plannedHomePosition",
+                home_where,
                 "converting to ArduPilot needs a planned home (it becomes item 0)",
                 home_raw,
             )
         mission = retarget(mission, firmware)
-    return replace(mission, warnings=flavour_warnings(mission))
+    return replace(mission, warnings=(*warnings, *flavour_warnings(mission)))
+
+
+def _section(
+    r: _Reader,
+    reader: Callable[[_Reader, Any, list[str]], tuple[MissionItem, ...]],
+    raw: Any,
+    name: str,
+    warnings: list[str],
+) -> tuple[MissionItem, ...]:
+    """A fence or rally section; one that cannot be read is left out with a warning."""
+    try:
+        return reader(r, raw, warnings)
+    except MissionFileError as exc:
+        warnings.append(
+            f"{exc}; the {name} section was left out (the mission itself was read), so "
+            f"nothing from it is uploaded or written"
+        )
+        return ()
+
+
+#: Complex items whose stored ``TransectStyleComplexItem.Items`` QGroundControl uploads
+#: as they are (``_appendLoadedMissionItems``), with the key of their boundary.
+_TRANSECT_KINDS = {"survey": "polygon", "CorridorScan": "polyline"}
+
+
+class _Expanded:
+    def __init__(
+        self,
+        objects: list[tuple[Any, str]],
+        kind: str | None = None,
+        boundary: tuple[tuple[float, float], ...] = (),
+    ) -> None:
+        self.objects = objects
+        self.kind = kind
+        self.boundary = boundary
+
+
+def _expand(r: _Reader, raw: Any, where: str) -> _Expanded:
+    """The simple item objects one entry of ``items`` stands for (a survey: its stored items)."""
+    obj = r.obj(raw, where, ("type",))
+    if obj["type"] != "ComplexItem":
+        return _Expanded([(obj, where)])
+    kind = obj.get("complexItemType")
+    if not isinstance(kind, str) or kind not in _TRANSECT_KINDS:
+        name = kind if isinstance(kind, str) else "(no complexItemType)"
+        r.fail(
+            f"{where}.complexItemType",
+            f"complex item {name!r} stores no waypoints: QGroundControl generates them "
+            "when it loads the plan, and mavmission does not. Upload the plan from "
+            "QGroundControl and read it back with `mavmission download FILE.plan`",
+            kind,
+        )
+    inner_where = f"{where}.TransectStyleComplexItem"
+    inner = obj.get("TransectStyleComplexItem")
+    stored = inner.get("Items") if isinstance(inner, dict) else None
+    if not isinstance(stored, list) or not stored:
+        r.fail(
+            f"{inner_where}.Items",
+            f"the {kind} stores no waypoints (QGroundControl refuses such a file too: "
+            "'required keys are missing: Items'); open the plan in QGroundControl, let it "
+            "generate the survey, and save it again",
+            None,
+            False,
+        )
+    assert isinstance(stored, list)
+    boundary: list[tuple[float, float]] = []
+    shape = obj.get(_TRANSECT_KINDS[kind])
+    if isinstance(shape, list):
+        for k, v in enumerate(shape):
+            pair = r.arr(v, f"{where}.{_TRANSECT_KINDS[kind]}[{k}]", 2)
+            boundary.append(
+                (
+                    e7_to_deg(r.lat(pair[0], f"{where}.{_TRANSECT_KINDS[kind]}[{k}][0]")),
+                    e7_to_deg(r.lon(pair[1], f"{where}.{_TRANSECT_KINDS[kind]}[{k}][1]")),
+                )
+            )
+    objects = [(v, f"{inner_where}.Items[{k}]") for k, v in enumerate(stored)]
+    for v, w in objects:
+        sub = r.obj(v, w, ("type",))
+        if sub["type"] != "SimpleItem":
+            r.fail(f"{w}.type", 'expected "SimpleItem" inside a complex item', sub["type"])
+    return _Expanded(objects, kind, tuple(boundary))
+
+
+_MODE_NAMES = {
+    0: "mixed (QGroundControl 4.1+) or none (older)",
+    1: "relative",
+    2: "AMSL",
+    3: "calculated above terrain",
+    4: "terrain frame",
+    5: "none",
+}
+
+
+def _legacy_params(r: _Reader, obj: dict[str, Any], where: str) -> list[Any]:
+    """``params`` of 7, converting QGroundControl's older item layouts like its
+    ``MissionItem::_convertJsonV1ToV2`` / ``_convertJsonV2ToV3`` do."""
+    if "params" not in obj and all(f"param{k}" in obj for k in range(1, 5)):
+        params = [obj[f"param{k}"] for k in range(1, 5)]  # V1: param1..param4 keys
+    else:
+        r.obj(obj, where, ("params",))
+        params = obj["params"]
+    if "coordinate" in obj:  # V2: params 5-7 in a separate coordinate
+        four = r.arr(params, f"{where}.params", 4)
+        coord = r.arr(obj["coordinate"], f"{where}.coordinate", 3)
+        return [*four, *coord]
+    return r.arr(params, f"{where}.params", 7)
 
 
 def _item(
-    r: _Reader, raw: Any, where: str, seq: int
+    r: _Reader, raw: Any, where: str, seq: int, warnings: list[str]
 ) -> tuple[MissionItem, float | None, int | None]:
     obj = r.obj(raw, where, ("type",))
     kind = obj["type"]
-    if kind == "ComplexItem":
-        r.fail(
-            f"{where}.type",
-            f"complex item {obj.get('complexItemType')!r} is not supported (QGroundControl "
-            "regenerates its waypoints itself); convert it to simple waypoints first",
-            kind,
-        )
-    if kind != "SimpleItem":
-        r.fail(f"{where}.type", 'expected "SimpleItem"', kind)
-    r.obj(obj, where, ("command", "frame", "autoContinue", "params"))
+    if kind not in ("SimpleItem", "missionItem"):
+        r.fail(f"{where}.type", 'expected "SimpleItem" or "ComplexItem"', kind)
+    r.obj(obj, where, ("command", "frame", "autoContinue"))
     command = r.integer(obj["command"], f"{where}.command")
     if not 0 <= command <= 65535:
         r.fail(f"{where}.command", "MAV_CMD must be within 0..65535", command)
@@ -459,48 +599,49 @@ def _item(
             frame,
         )
     auto = r.boolean(obj["autoContinue"], f"{where}.autoContinue")
-    params = r.arr(obj["params"], f"{where}.params", 7)
+    params = _legacy_params(r, obj, where)
+    pw = f"{where}.coordinate" if "coordinate" in obj else f"{where}.params"
     p = [r.num(params[k], f"{where}.params[{k}]", null_ok=True) for k in range(4)]
     is_global = frame in GLOBAL_FRAMES
+    trio = [k for k in ("AltitudeMode", "Altitude", "AMSLAltAboveTerrain") if k in obj]
+    above_terrain: float | None = None
+    file_xy: tuple[float, float] | None = None
     if is_global:
-        x = r.lat(params[4], f"{where}.params[4]")
-        y = r.lon(params[5], f"{where}.params[5]")
-        z = r.num(params[6], f"{where}.params[6]")
+        x = r.lat(params[4], f"{pw}[{4 if pw.endswith('params') else 0}]")
+        y = r.lon(params[5], f"{pw}[{5 if pw.endswith('params') else 1}]")
+        zw = f"{pw}[{6 if pw.endswith('params') else 2}]"
+        z = r.num(params[6], zw, null_ok=True)
+        mode: int | None = None
+        if trio:
+            r.obj(obj, where, ("AltitudeMode", "Altitude", "AMSLAltAboveTerrain"))
+            mode = r.integer(obj["AltitudeMode"], f"{where}.AltitudeMode")
+            alt = r.num(obj["Altitude"], f"{where}.Altitude", null_ok=True)
+            r.num(obj["AMSLAltAboveTerrain"], f"{where}.AMSLAltAboveTerrain", null_ok=True)
+            absolute = frame in (MavFrame.GLOBAL, MavFrame.GLOBAL_INT)
+            if mode == _MODE_CALC_TERRAIN and absolute:
+                # QGC uploads frame 0 with z = terrain + Altitude; params[6] holds that sum
+                # once QGC has terrain data, null (NaN) until then.
+                if math.isnan(alt):
+                    r.fail(
+                        f"{where}.Altitude",
+                        "a 'calculated above terrain' item needs its height above terrain",
+                        obj["Altitude"],
+                    )
+                above_terrain = alt
+            else:
+                _trio_warnings(f"{r.source}: {where}", mode, frame, alt, z, warnings)
+        if math.isnan(z) and above_terrain is None:
+            r.fail(
+                zw,
+                "altitude is null; only a 'calculated above terrain' item (AltitudeMode 3, "
+                "frame 0) may wait for its altitude",
+                params[6],
+            )
     else:
         xs = r.num(params[4], f"{where}.params[4]", null_ok=True)
         ys = r.num(params[5], f"{where}.params[5]", null_ok=True)
-        x = 0 if math.isnan(xs) else round(xs)
-        y = 0 if math.isnan(ys) else round(ys)
+        x, y, file_xy = local_xy(xs, ys)
         z = r.num(params[6], f"{where}.params[6]", null_ok=True)
-    trio = [k for k in ("AltitudeMode", "Altitude", "AMSLAltAboveTerrain") if k in obj]
-    if trio:
-        r.obj(obj, where, ("AltitudeMode", "Altitude", "AMSLAltAboveTerrain"))
-        mode = r.integer(obj["AltitudeMode"], f"{where}.AltitudeMode")
-        alt = r.num(obj["Altitude"], f"{where}.Altitude")
-        amsl_terrain = r.num(
-            obj["AMSLAltAboveTerrain"], f"{where}.AMSLAltAboveTerrain", null_ok=True
-        )
-        if command in ALTITUDE_COMMANDS and is_global:
-            if mode not in _MODE_FRAMES:
-                r.fail(
-                    f"{where}.AltitudeMode",
-                    "expected 1 (relative), 2 (AMSL), 3 or 4 (terrain)",
-                    mode,
-                )
-            if frame not in _MODE_FRAMES[mode]:
-                r.fail(
-                    f"{where}.AltitudeMode",
-                    f"contradicts frame {frame}; QGroundControl would fly this item in another "
-                    "altitude frame",
-                    mode,
-                )
-            expected_z = amsl_terrain if mode == _MODE_CALC_TERRAIN else alt
-            if math.isnan(expected_z) or abs(expected_z - z) > 1e-6:
-                r.fail(
-                    f"{where}.Altitude",
-                    f"contradicts params[6] ({z:g}); QGroundControl would fly the Altitude value",
-                    obj["Altitude"],
-                )
     jump_id: int | None = None
     if "doJumpId" in obj:
         jump_id = r.integer(obj["doJumpId"], f"{where}.doJumpId")
@@ -517,18 +658,44 @@ def _item(
         x=x,
         y=y,
         z=z,
+        above_terrain=above_terrain,
+        file_xy=file_xy,
     )
     return item, jump_target, jump_id
 
 
-def _read_fence(r: _Reader, raw: Any) -> tuple[MissionItem, ...]:
-    g = r.obj(raw, "geoFence", ("version",))
-    if g["version"] != 2:
-        r.fail(
-            "geoFence.version",
-            "expected 2 (QGroundControl silently ignores a version-1 fence)",
-            g["version"],
+def _trio_warnings(
+    where: str, mode: int, frame: int, alt: float, z: float, warnings: list[str]
+) -> None:
+    """QGroundControl's loader keeps ``frame`` and ``params[6]`` as the file has them and
+    uploads those (``SimpleItem::load`` sets the altitude fields before it connects the
+    signals that would reconcile them), so mavmission does the same and says so."""
+    name = _MODE_NAMES.get(mode, "unknown")
+    if mode in _MODE_FRAMES and frame not in _MODE_FRAMES[mode]:
+        warnings.append(
+            f"{where}: AltitudeMode {mode} ({name}) contradicts frame {frame}; "
+            f"QGroundControl uploads frame {frame}, and so does mavmission"
         )
+    elif mode not in _MODE_NAMES:
+        warnings.append(
+            f"{where}: unknown AltitudeMode {mode}; the item's frame {frame} is used, as "
+            "QGroundControl does"
+        )
+    if not math.isnan(alt) and abs(alt - z) > 1e-6:
+        warnings.append(
+            f"{where}: Altitude {alt:g} differs from params[6] {z:g}; QGroundControl shows "
+            f"{alt:g} but uploads {z:g} until the altitude is edited, and mavmission uses "
+            f"{z:g}"
+        )
+
+
+def _read_fence(r: _Reader, raw: Any, warnings: list[str]) -> tuple[MissionItem, ...]:
+    g = r.obj(raw, "geoFence", ("version",))
+    version = g["version"]
+    if version == 1:
+        return _read_fence_v1(r, g, warnings)
+    if version != 2:
+        r.fail("geoFence.version", "expected 1 or 2", version)
     r.obj(g, "geoFence", ("circles", "polygons"))
     out: list[MissionItem] = []
     for i, poly in enumerate(r.arr(g["polygons"], "geoFence.polygons")):
@@ -536,28 +703,7 @@ def _read_fence(r: _Reader, raw: Any) -> tuple[MissionItem, ...]:
         pobj = r.obj(poly, where, ("version", "inclusion", "polygon"))
         r.integer(pobj["version"], f"{where}.version", 1)
         inclusion = r.boolean(pobj["inclusion"], f"{where}.inclusion")
-        vertices = r.arr(pobj["polygon"], f"{where}.polygon")
-        if len(vertices) < 3:
-            r.fail(f"{where}.polygon", "a fence polygon needs at least 3 vertices", len(vertices))
-        cmd = (
-            MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION
-            if inclusion
-            else MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION
-        )
-        for k, v in enumerate(vertices):
-            vw = f"{where}.polygon[{k}]"
-            pair = r.arr(v, vw, 2)
-            out.append(
-                MissionItem(
-                    seq=0,
-                    frame=MavFrame.GLOBAL_INT,
-                    command=cmd,
-                    param1=float(len(vertices)),
-                    x=r.lat(pair[0], f"{vw}[0]"),
-                    y=r.lon(pair[1], f"{vw}[1]"),
-                    mission_type=MissionType.FENCE,
-                )
-            )
+        out.extend(_polygon(r, pobj["polygon"], f"{where}.polygon", inclusion))
     for i, circ in enumerate(r.arr(g["circles"], "geoFence.circles")):
         where = f"geoFence.circles[{i}]"
         cobj = r.obj(circ, where, ("version", "inclusion", "circle"))
@@ -584,37 +730,106 @@ def _read_fence(r: _Reader, raw: Any) -> tuple[MissionItem, ...]:
             )
         )
     if "breachReturn" in g:
-        b = r.arr(g["breachReturn"], "geoFence.breachReturn", 3)
+        out.append(_breach_return(r, g["breachReturn"], (3,)))
+    return tuple(it.with_seq(i) for i, it in enumerate(out))
+
+
+def _polygon(r: _Reader, raw: Any, where: str, inclusion: bool) -> list[MissionItem]:
+    vertices = r.arr(raw, where)
+    if len(vertices) < 3:
+        r.fail(where, "a fence polygon needs at least 3 vertices", len(vertices))
+    cmd = (
+        MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION
+        if inclusion
+        else MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+    )
+    out = []
+    for k, v in enumerate(vertices):
+        vw = f"{where}[{k}]"
+        pair = r.arr(v, vw, 2)
         out.append(
             MissionItem(
                 seq=0,
-                frame=MavFrame.GLOBAL_RELATIVE_ALT_INT,
-                command=MavCmd.NAV_FENCE_RETURN_POINT,
-                x=r.lat(b[0], "geoFence.breachReturn[0]"),
-                y=r.lon(b[1], "geoFence.breachReturn[1]"),
-                z=r.num(b[2], "geoFence.breachReturn[2]"),
+                frame=MavFrame.GLOBAL_INT,
+                command=cmd,
+                param1=float(len(vertices)),
+                x=r.lat(pair[0], f"{vw}[0]"),
+                y=r.lon(pair[1], f"{vw}[1]"),
                 mission_type=MissionType.FENCE,
             )
+        )
+    return out
+
+
+def _breach_return(r: _Reader, raw: Any, lengths: tuple[int, ...]) -> MissionItem:
+    b = r.arr(raw, "geoFence.breachReturn")
+    if len(b) not in lengths:
+        r.fail(
+            "geoFence.breachReturn",
+            f"expected exactly {' or '.join(str(n) for n in lengths)} values, got {len(b)}",
+            b,
+        )
+    return MissionItem(
+        seq=0,
+        frame=MavFrame.GLOBAL_RELATIVE_ALT_INT,
+        command=MavCmd.NAV_FENCE_RETURN_POINT,
+        x=r.lat(b[0], "geoFence.breachReturn[0]"),
+        y=r.lon(b[1], "geoFence.breachReturn[1]"),
+        # Version 1 stored no altitude: unknown (NaN), as QGroundControl loads null.
+        z=r.num(b[2], "geoFence.breachReturn[2]", null_ok=True) if len(b) == 3 else math.nan,
+        mission_type=MissionType.FENCE,
+    )
+
+
+def _read_fence_v1(r: _Reader, g: dict[str, Any], warnings: list[str]) -> tuple[MissionItem, ...]:
+    """QGroundControl 3.x's fence: one inclusion ``polygon`` of [lat, lon] and a 2-value
+    ``breachReturn``. Current QGroundControl skips such a section when it loads a plan."""
+    r.obj(g, "geoFence", ("polygon",))
+    out: list[MissionItem] = []
+    if r.arr(g["polygon"], "geoFence.polygon"):
+        out.extend(_polygon(r, g["polygon"], "geoFence.polygon", True))
+    if "breachReturn" in g:
+        out.append(_breach_return(r, g["breachReturn"], (2, 3)))
+    if out:
+        warnings.append(
+            f"{r.source}: geoFence: version 1 (QGroundControl 3.x) read as an inclusion polygon"
+            + (" and a return point" if "breachReturn" in g else "")
+            + "; current QGroundControl ignores a version-1 fence when it opens the file"
         )
     return tuple(it.with_seq(i) for i, it in enumerate(out))
 
 
-def _read_rally(r: _Reader, raw: Any) -> tuple[MissionItem, ...]:
+def _read_rally(r: _Reader, raw: Any, warnings: list[str]) -> tuple[MissionItem, ...]:
     rp = r.obj(raw, "rallyPoints", ("version", "points"))
-    r.integer(rp["version"], "rallyPoints.version", 2)
+    version = r.integer(rp["version"], "rallyPoints.version")
+    if version not in (1, 2, 3):
+        r.fail("rallyPoints.version", "expected 1, 2 or 3", version)
     out = []
     for i, pt in enumerate(r.arr(rp["points"], "rallyPoints.points")):
         where = f"rallyPoints.points[{i}]"
+        frame = int(MavFrame.GLOBAL_RELATIVE_ALT)
+        if version == 3:  # {"coordinate": [lat, lon, alt], "frame": 0|3|10}
+            pobj = r.obj(pt, where, ("coordinate", "frame"))
+            frame = r.integer(pobj["frame"], f"{where}.frame")
+            if frame not in FILE_FRAMES - {MavFrame.MISSION}:
+                r.fail(f"{where}.frame", "expected a global frame (0, 3 or 10)", frame)
+            where = f"{where}.coordinate"
+            pt = pobj["coordinate"]
         v = r.arr(pt, where, 3)
         out.append(
             MissionItem(
                 seq=i,
-                frame=MavFrame.GLOBAL_RELATIVE_ALT_INT,
+                frame=wire_frame(frame),
                 command=MavCmd.NAV_RALLY_POINT,
                 x=r.lat(v[0], f"{where}[0]"),
                 y=r.lon(v[1], f"{where}[1]"),
                 z=r.num(v[2], f"{where}[2]"),
                 mission_type=MissionType.RALLY,
             )
+        )
+    if version == 1 and out:
+        warnings.append(
+            f"{r.source}: rallyPoints: version 1 read as version 2 ([lat, lon, alt above "
+            "home]); current QGroundControl ignores version-1 rally points when it opens the file"
         )
     return tuple(out)

@@ -34,7 +34,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +45,7 @@ from mavmission.errors import ConnectionStringError, MissionFileError
 from mavmission.mavlink.faults import FaultLine, FaultSpec
 from mavmission.mavlink.signing import load_signing_key
 from mavmission.mavlink.vehicle import Vehicle, VehicleConfig
-from mavmission.mission.items import MissionItem, MissionType
+from mavmission.mission.items import WIRE_FIELDS, MissionItem, MissionType
 
 __all__ = [
     "FakeAutopilot",
@@ -63,7 +63,7 @@ _CLIENT_SCHEME = {"udpin": "udpout", "udpout": "udpin", "tcpin": "tcp"}
 _SIGNING_EPOCH = 1420070400
 _MAX_PEERS = 32
 _STORE_FORMAT = "mavmission-fake-store"
-_ITEM_FIELDS = [f for f in MissionItem.__dataclass_fields__]
+_ITEM_FIELDS = list(WIRE_FIELDS)  # what the wire carries; file annotations never arrive
 _READY = re.compile(r"listening on (\w+):([\d.]+):(\d+)")
 
 
@@ -116,7 +116,7 @@ def parse_fake_url(url: str) -> FakeUrl:
 
 
 def _item_to_json(item: MissionItem) -> dict[str, Any]:
-    out: dict[str, Any] = asdict(item)
+    out: dict[str, Any] = {name: getattr(item, name) for name in _ITEM_FIELDS}
     for key, value in out.items():
         if isinstance(value, float) and math.isnan(value):
             out[key] = None  # JSON has no NaN; null means "unset" as on the wire

@@ -34,6 +34,7 @@ __all__ = [
     "SPEED_TYPE_GROUND",
     "build_mission",
     "flavour_warnings",
+    "home_item",
     "mission_frame",
     "planned_home",
     "retarget",
@@ -220,24 +221,19 @@ def retarget(mission: Mission, firmware: str) -> Mission:
         raise ValueError(f"firmware must be px4 or ardupilot, got {firmware!r}")
     if firmware == mission.firmware:
         return mission
-    if firmware == "ardupilot":
+    if firmware == "ardupilot" and not mission.items:
+        items: tuple[MissionItem, ...] = ()
+        delta = 0
+    elif firmware == "ardupilot":
         if mission.home is None:
             raise ValueError("cannot make an ArduPilot mission without a home position")
-        lat, lon, alt = mission.home
-        home = MissionItem(
-            seq=0,
-            frame=MavFrame.GLOBAL_INT,
-            command=MavCmd.NAV_WAYPOINT,
-            current=1,
-            x=deg_to_e7(lat, limit=90.0),
-            y=deg_to_e7(lon),
-            z=alt,
-        )
         shifted = [_shift_jump(it, +1).with_seq(it.seq + 1) for it in mission.items]
-        items = (home, *shifted)
+        items = (home_item(mission.home), *shifted)
+        delta = +1
     else:
         rest = mission.items[1:]
         items = tuple(_shift_jump(it, -1).with_seq(it.seq - 1) for it in rest)
+        delta = -1
     return Mission(
         firmware=firmware,
         items=items,
@@ -246,6 +242,26 @@ def retarget(mission: Mission, firmware: str) -> Mission:
         home=mission.home,
         altitude_frame=mission.altitude_frame,
         warnings=mission.warnings,
+        complex_items=tuple(c.shifted(delta) for c in mission.complex_items),
+    )
+
+
+def home_item(home: tuple[float, float, float]) -> MissionItem:
+    """ArduPilot's seq-0 item for a planned home.
+
+    A home whose altitude is unknown (NaN) becomes "0 m above home" (frame 6), which is true
+    by definition and is what Mission Planner and ArduPilot's own files write in that case.
+    """
+    lat, lon, alt = home
+    unknown = math.isnan(alt)
+    return MissionItem(
+        seq=0,
+        frame=MavFrame.GLOBAL_RELATIVE_ALT_INT if unknown else MavFrame.GLOBAL_INT,
+        command=MavCmd.NAV_WAYPOINT,
+        current=1,
+        x=deg_to_e7(lat, limit=90.0),
+        y=deg_to_e7(lon),
+        z=0.0 if unknown else alt,
     )
 
 
