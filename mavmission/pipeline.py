@@ -17,12 +17,13 @@ from typing import TYPE_CHECKING, Any
 from mavmission.errors import MissionFileError, NoPathError
 from mavmission.mission.items import Mission
 from mavmission.planning.problem import PlanResult, Problem
+from mavmission.planning.route import Leg
 from mavmission.world.mapfile import MapSpec
 
 if TYPE_CHECKING:
     from mavmission.mavlink.connection import ProgressCallback
 
-__all__ = ["JobOptions", "JobReport", "run_job"]
+__all__ = ["JobOptions", "JobReport", "check_writable", "run_job"]
 
 
 @dataclass(frozen=True)
@@ -61,9 +62,12 @@ class JobReport:
     upload: Any = None  # link.UploadReport when an upload happened
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    #: The route's legs (start -> via[0] -> ... -> goal [-> start]); one for a plain map.
+    legs: tuple[Leg, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         out = self.result.to_json()
+        out["legs"] = [leg.to_json() for leg in self.legs]
         out["map"] = self.spec.source
         out["turn_cost"] = self.problem.turn_cost
         out["mission"] = {
@@ -103,7 +107,7 @@ def run_job(
     """
     from mavmission.files.missionfile import export_files, file_kind
     from mavmission.mission.build import build_mission
-    from mavmission.planning.dispatch import plan
+    from mavmission.planning.route import plan_route
 
     if options.upload_url is not None:
         from mavmission.mavlink.url import parse_url
@@ -113,15 +117,18 @@ def run_job(
         if target is not None:
             file_kind(target)
     for target in _outputs(options):
-        _check_writable(target)
+        check_writable(target)
     timings: dict[str, float] = {}
 
     t0 = time.perf_counter()
     problem = Problem.from_map(spec, turn_cost=options.turn_cost, time_limit=options.time_limit)
-    result = plan(problem, options.algorithm or spec.planner.algorithm)
+    route = plan_route(problem, spec.stops(), options.algorithm or spec.planner.algorithm)
+    result = route.result
     timings["plan"] = time.perf_counter() - t0
     if not result.found:
-        raise NoPathError(result.reason or result.status.value, result.to_json())
+        details = result.to_json()
+        details["legs"] = [leg.to_json() for leg in route.legs]
+        raise NoPathError(result.reason or result.status.value, details)
 
     t0 = time.perf_counter()
     mission = build_mission(
@@ -129,7 +136,8 @@ def run_job(
     )
     timings["build"] = time.perf_counter() - t0
 
-    report = JobReport(spec, problem, result, mission, timings=timings)
+    report = JobReport(spec, problem, result, mission, timings=timings, legs=route.legs)
+    report.warnings.extend(route.warnings)
     t0 = time.perf_counter()
     if options.plot_file is not None:
         from mavmission.files.plot import plot_plan
@@ -198,7 +206,7 @@ def _outputs(options: JobOptions) -> list[str]:
     return [os.fspath(f) for f in files if f is not None]
 
 
-def _check_writable(target: str) -> None:
+def check_writable(target: str) -> None:
     """Fail before anything is written if an output cannot be: no half-finished job.
 
     Each file is written atomically, but without this check a good ``-o`` next to an

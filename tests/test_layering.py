@@ -16,7 +16,7 @@ PKG = Path(__file__).resolve().parent.parent / "mavmission"
 
 SOCKETS = {"socket", "selectors", "serial", "asyncio"}
 WIRE = SOCKETS | {"pymavlink", "mavsdk"}
-STAGES = ("world", "planning", "mission", "files", "mavlink", "cli")
+STAGES = ("world", "planning", "mission", "files", "mavlink", "routes", "cli")
 SHARED = {"mavmission.errors", "mavmission.atomic"}
 
 
@@ -34,6 +34,8 @@ RULES: dict[str, tuple[set[str], set[str]]] = {
     # Exporters turn data into text and back: no sockets, no planner (only its data types).
     "files": (own("world", "mission") | {"mavmission.planning.problem"}, WIRE | {"rich"}),
     "mavlink": (own("mission"), {"mavsdk", "matplotlib", "rich"}),
+    # Existing missions against obstacles: mission items and the planner, no link, no printing.
+    "routes": (own("world", "planning", "mission", "files"), WIRE | {"matplotlib", "rich"}),
     "cli": (own(*STAGES) | {"mavmission", "mavmission.pipeline"}, {"mavsdk"}),
 }
 #: The sans-IO state machines and the frame codec touch no socket; the ground-station side

@@ -280,7 +280,7 @@ def test_unknown_firmware_and_algorithm() -> None:
     assert "planner.algorithm: expected one of optimal, seed (got 'astar')" in bad(
         GOOD.replace("algorithm: optimal", "algorithm: astar")
     )
-    assert "mission.end: expected one of rtl, land, none" in bad(
+    assert "mission.end: expected one of rtl, land, return, none" in bad(
         GOOD.replace("end: rtl", "end: loiter")
     )
 

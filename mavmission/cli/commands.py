@@ -746,6 +746,241 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------------------- routes
+
+
+def _add_route_inputs(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mission", metavar="MISSION", help="mission file (.plan, .waypoints)")
+    p.add_argument(
+        "--obstacles",
+        required=True,
+        nargs="+",
+        action="extend",
+        metavar="FILE",
+        help="obstacle map (.yaml): its obstacles, origin and clearance (vehicle radius + "
+        "safety margin)",
+    )
+    p.add_argument(
+        "--margin",
+        type=_nonneg_float,
+        default=None,
+        metavar="M",
+        help="clearance in metres every leg keeps from every obstacle (default: the map's "
+        "vehicle radius + safety margin)",
+    )
+    p.add_argument(
+        "--firmware",
+        choices=("px4", "ardupilot"),
+        help="how to read the file (default: the .plan's firmwareType; ardupilot for WPL)",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+
+
+def _add_check(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "check",
+        help="check every leg of an existing mission against obstacles",
+        description=(
+            "Read a .plan or .waypoints mission and check every leg between consecutive "
+            "position items (takeoff, waypoints, loiters, land, spline waypoints, and RTL's "
+            "line home) against the obstacles' footprints at the leg's altitude, with the "
+            "independent checker. Also reports waypoints inside an obstacle and loiter "
+            "circles that cut one. Items without a position and the legs a DO_JUMP implies "
+            "are skipped. Exit 0 when everything is clear, 3 when anything crosses, 2 on bad "
+            "input."
+        ),
+    )
+    _add_route_inputs(p)
+    p.set_defaults(handler=_cmd_check)
+
+
+def _route_inputs(args: argparse.Namespace) -> tuple[Any, Any]:
+    from mavmission.files.missionfile import read_mission_file
+    from mavmission.routes.obstacles import read_obstacles
+
+    mission = read_mission_file(args.mission, firmware=args.firmware)
+    world = read_obstacles(args.obstacles, mission, margin=args.margin)
+    return mission, world
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    import json
+
+    from rich.console import Console
+
+    from mavmission.cli.tables import check_table
+    from mavmission.routes.check import check_mission
+
+    mission, world = _route_inputs(args)
+    check = check_mission(mission, world)
+    status = EXIT_OK if check.ok else EXIT_NO_PATH
+    if args.json:
+        out = check.to_json()
+        out["mission"] = args.mission
+        print(json.dumps(out, allow_nan=False))
+        return status
+    console = Console() if sys.stdout.isatty() else Console(width=160)
+    verdict = (
+        "all clear"
+        if check.ok
+        else f"{len(check.crossing)} leg(s) cross, {len(check.findings)} other finding(s)"
+    )
+    console.print(
+        f"{args.mission}: {len(check.legs)} legs checked against "
+        f"{len(world.spec.obstacles)} obstacles from {', '.join(world.sources)} "
+        f"(clearance {world.clearance:g} m): {verdict}",
+        highlight=False,
+    )
+    console.print(check_table(check))
+    for finding in check.findings:
+        console.print(f"  {finding.message}", highlight=False)
+    for note in check.notes:
+        sys.stderr.write(f"mavmission: note: {note}\n")
+    if not check.ok:
+        console.print(
+            f"  reroute it: mavmission reroute {args.mission} --obstacles "
+            f"{' '.join(world.sources)} -o OUT",
+            highlight=False,
+        )
+    return status
+
+
+def _add_reroute(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "reroute",
+        help="insert detour waypoints where an existing mission's legs cross obstacles",
+        description=(
+            "Keep every item of MISSION, in order, and where a leg crosses an obstacle insert "
+            "the cheapest detour waypoints (altitudes interpolated along the leg in its "
+            "altitude frame, the destination's acceptance radius); DO_JUMP targets are "
+            "renumbered, home, fence and rally points kept. The result passes `mavmission "
+            "check` and is written atomically to OUT. A waypoint inside an obstacle, or a "
+            "leg that cannot be rerouted, is exit 3 naming the item's seq, and nothing is "
+            "written."
+        ),
+    )
+    _add_route_inputs(p)
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help=".plan or .waypoints")
+    p.add_argument(
+        "--fence",
+        action="store_true",
+        help="add the obstacles to the geofence (exclusion circles; not those the mission "
+        "flies over)",
+    )
+    p.add_argument(
+        "--algorithm", choices=("optimal", "seed"), default=None, help="override the map's"
+    )
+    p.add_argument(
+        "--turn-cost", type=_nonneg_float, default=None, metavar="X", help="cost of one turn"
+    )
+    p.add_argument(
+        "--time-limit", type=_pos_float, default=None, metavar="S", help="budget per leg, s"
+    )
+    p.add_argument(
+        "--plot", metavar="FILE", help="draw the mission before (dashed) and after (.png/.svg)"
+    )
+    p.add_argument("--upload", metavar="URL", help="upload the rerouted mission and verify it")
+    p.add_argument("--no-verify", action="store_true", help="skip the read-back check")
+    _add_link_options(p)
+    p.set_defaults(handler=_cmd_reroute)
+
+
+def _cmd_reroute(args: argparse.Namespace) -> int:
+    import json
+
+    from rich.console import Console
+
+    from mavmission.cli.tables import reroute_table
+    from mavmission.errors import InputError, NoPathError
+    from mavmission.files.missionfile import file_kind, lost_in, render_mission, write_output
+    from mavmission.pipeline import check_writable
+    from mavmission.routes.reroute import reroute_mission
+
+    file_kind(args.output)
+    check_writable(args.output)
+    if args.plot is not None:
+        if not str(args.plot).lower().endswith((".png", ".svg")):
+            raise InputError(f"--plot {args.plot}: expected a file name ending in .png or .svg")
+        check_writable(args.plot)
+    key = timing = None
+    if args.upload is not None:
+        key, timing = _link_setup(argparse.Namespace(**{**vars(args), "url": args.upload}))
+    mission, world = _route_inputs(args)
+    try:
+        result = reroute_mission(
+            mission,
+            world,
+            algorithm=args.algorithm or world.spec.planner.algorithm,
+            fence=args.fence,
+            turn_cost=args.turn_cost,
+            time_limit=args.time_limit,
+        )
+    except NoPathError as exc:
+        if args.json:
+            print(json.dumps({"error": "no_path", "reason": exc.reason}))
+            return EXIT_NO_PATH
+        raise
+    text = render_mission(args.output, result.mission)
+    if args.plot is not None:
+        from mavmission.routes.picture import plot_reroute
+
+        plot_reroute(result, args.plot)
+    write_output(args.output, text)
+    upload = None
+    if args.upload is not None:
+        upload = _upload_rerouted(args, result.mission, key, timing)
+    if args.json:
+        out = result.to_json()
+        out.update({"mission": args.mission, "output": args.output, "plot": args.plot})
+        out["upload"] = None if upload is None else {"url": upload.url, "items": upload.items}
+        print(json.dumps(out, allow_nan=False))
+    else:
+        console = Console() if sys.stdout.isatty() else Console(width=160)
+        n = len(result.changed)
+        console.print(
+            f"{args.mission}: {n} of {len(result.before.legs)} legs crossed obstacles and were "
+            f"rerouted (+{sum(c.added for c in result.changed)} waypoints, +"
+            f"{result.extra_length:.1f} m, extra cost {result.extra_cost:.1f}) in "
+            f"{result.time_s:.2f} s; wrote {args.output} ({len(result.mission.items)} items, "
+            "every leg clear)",
+            highlight=False,
+        )
+        if n:
+            console.print(reroute_table(result))
+        if args.plot is not None:
+            console.print(f"  plot: {args.plot}", highlight=False)
+        if upload is not None:
+            console.print(
+                f"  uploaded {upload.items} items to system {upload.target_system} "
+                f"({upload.firmware}) on {upload.url}",
+                highlight=False,
+            )
+    for note in (*result.before.notes, *result.warnings, *lost_in(args.output, result.mission)):
+        sys.stderr.write(f"mavmission: note: {note}\n")
+    return EXIT_OK
+
+
+def _upload_rerouted(args: argparse.Namespace, mission: Any, key: Any, timing: Any) -> Any:
+    from mavmission.errors import InputError
+    from mavmission.mavlink.transfers import upload_mission
+    from mavmission.mission.build import retarget
+
+    view = _ProgressView()
+    try:
+        with _connect(argparse.Namespace(**{**vars(args), "url": args.upload}), key) as conn:
+            to_send = mission
+            if conn.firmware != mission.firmware:
+                try:
+                    to_send = retarget(mission, conn.firmware)
+                except ValueError as exc:
+                    raise InputError(f"--upload {args.upload}: {exc}") from None
+            return upload_mission(
+                conn, to_send, verify=not args.no_verify, timing=timing, progress=view
+            )
+    finally:
+        view.close()
+
+
 # --------------------------------------------------------------------------- main
 
 _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
@@ -753,6 +988,8 @@ _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_plan,
     _add_convert,
     _add_show,
+    _add_check,
+    _add_reroute,
     _add_upload,
     _add_download,
     _add_clear,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 from rich.table import Table
@@ -11,7 +12,11 @@ from mavmission.mission.geodesy import e7_to_deg
 from mavmission.mission.items import Mission, MissionItem
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, command_name, frame_name
 
-__all__ = ["mission_tables", "print_mission"]
+if TYPE_CHECKING:
+    from mavmission.routes.check import MissionCheck
+    from mavmission.routes.reroute import Reroute
+
+__all__ = ["check_table", "mission_tables", "print_mission", "reroute_table"]
 
 
 def _p(value: float) -> str:
@@ -66,3 +71,49 @@ def print_mission(mission: Mission, *, title: str, console: Console | None = Non
     )
     for table in mission_tables(mission):
         out.print(table)
+
+
+def _m(value: float | None) -> str:
+    return "-" if value is None or not math.isfinite(value) else f"{value:.2f}"
+
+
+def check_table(check: MissionCheck) -> Table:
+    """``mavmission check``: one row per leg, its clearance and the nearest obstacle."""
+    table = Table(title="legs", title_justify="left")
+    for name in ("from", "to", "", "length m", "clearance m", "nearest obstacle", "verdict"):
+        table.add_column(name, justify="right" if name.endswith(" m") else "left")
+    for r in check.legs:
+        leg = r.leg
+        to = f"home (RTL {leg.rtl_seq})" if leg.kind == "rtl" else f"{leg.b.seq}"
+        what = f"{command_name(leg.a.command)} -> " + (
+            "home" if leg.kind == "rtl" else command_name(leg.b.command)
+        )
+        table.add_row(
+            str(leg.a.seq),
+            to,
+            what,
+            f"{r.length:.1f}",
+            _m(r.clearance),
+            r.obstacle or "-",
+            "clear" if r.ok else "CROSSES",
+        )
+    return table
+
+
+def reroute_table(reroute: Reroute) -> Table:
+    """``mavmission reroute``: one row per changed leg."""
+    table = Table(title="changed legs", title_justify="left")
+    for name in ("from", "to", "crossed", "added waypoints", "extra length m", "extra cost"):
+        table.add_column(name, justify="left" if name == "crossed" else "right")
+    for c in reroute.changed:
+        to = f"home (RTL {c.leg.rtl_seq})" if c.leg.kind == "rtl" else str(c.leg.b.seq)
+        seqs = ", ".join(str(s) for s in c.added_seqs)
+        table.add_row(
+            str(c.leg.a.seq),
+            to,
+            c.obstacle,
+            f"{c.added} (seq {seqs})",
+            f"{c.extra_length:.2f}",
+            f"{c.extra_cost:.2f}",
+        )
+    return table

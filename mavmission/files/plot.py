@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -24,7 +25,7 @@ from mavmission.atomic import write_bytes_atomic
 from mavmission.errors import InputError
 from mavmission.planning.problem import PlanResult, Problem
 
-__all__ = ["PLOT_FORMATS", "plot_plan", "plot_title"]
+__all__ = ["PLOT_FORMATS", "plot_legs", "plot_plan", "plot_title"]
 
 #: File suffix -> matplotlib format.
 PLOT_FORMATS = {".png": "png", ".svg": "svg"}
@@ -253,3 +254,105 @@ def _limits(
         hi = np.maximum(hi, (centers[:, [i, j]] + radii[:, None]).max(axis=0))
     pad = 0.03 * max(float((hi - lo).max()), 1.0)
     return lo - pad, hi + pad
+
+
+_ORIGINAL = "#7f7f7f"
+
+
+def plot_legs(
+    path: str | os.PathLike[str],
+    *,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    legs: Sequence[Sequence[Sequence[float]]],
+    original: Sequence[Sequence[Sequence[float]]] = (),
+    stops: Sequence[Sequence[float]] = (),
+    stop_labels: Sequence[str] = (),
+    raw_radii: np.ndarray | None = None,
+    title: str = "",
+) -> None:
+    """Draw a mission's legs (2D, local metres) over its obstacles: ``legs`` solid,
+    ``original`` (the legs before a reroute) dashed, ``stops`` as dots named by
+    ``stop_labels`` (default: their order).
+
+    Same output rules as :func:`plot_plan`: ``.png`` or ``.svg`` by suffix, written
+    atomically, :class:`InputError` naming the file when it cannot be.
+    """
+    target = Path(path)
+    fmt = PLOT_FORMATS.get(target.suffix.lower())
+    if fmt is None:
+        raise InputError(
+            f"{target}: cannot plot to {target.suffix or 'a file without suffix'!r}; "
+            f"use one of {', '.join(PLOT_FORMATS)}"
+        )
+    fig = Figure(figsize=(8, 8), dpi=110, layout="constrained")
+    ax = fig.subplots()
+    offsets = np.asarray(centers, float).reshape(-1, 2)
+    inflated = np.asarray(radii, float)
+    if len(inflated):
+        ax.add_collection(_circles(ax, offsets, inflated, _INFLATED, _INFLATED_EDGE, 1))
+        if raw_radii is not None:
+            raw = np.asarray(raw_radii, float)
+            inner = raw < inflated - 1e-12
+            if inner.any():
+                ax.add_collection(_circles(ax, offsets[inner], raw[inner], _RAW, "none", 2))
+    points: list[np.ndarray] = []
+    for k, line in enumerate(original):
+        xy = np.asarray(line, float).reshape(-1, 2)
+        points.append(xy)
+        ax.plot(
+            xy[:, 0],
+            xy[:, 1],
+            "--",
+            color=_ORIGINAL,
+            linewidth=1.4,
+            zorder=3,
+            label="before" if k == 0 else None,
+        )
+    for k, line in enumerate(legs):
+        xy = np.asarray(line, float).reshape(-1, 2)
+        points.append(xy)
+        ax.plot(
+            xy[:, 0],
+            xy[:, 1],
+            "-o",
+            color=_PATH,
+            markersize=3,
+            linewidth=1.8,
+            zorder=4,
+            label="after" if k == 0 else None,
+        )
+    marks = np.asarray(stops, float).reshape(-1, 2)
+    if len(marks):
+        ax.plot(marks[:, 0], marks[:, 1], "o", color="#1e9e3a", markersize=6, zorder=5)
+        if len(marks) <= _MAX_LABELS:
+            for k, p in enumerate(marks):
+                ax.annotate(
+                    stop_labels[k] if k < len(stop_labels) else str(k),
+                    (p[0], p[1]),
+                    xytext=(4, 4),
+                    textcoords="offset points",
+                    fontsize=8,
+                    color="#1e9e3a",
+                    zorder=6,
+                )
+    if points:
+        every = np.concatenate(points)
+        lo, hi = every.min(axis=0), every.max(axis=0)
+        pad = 0.08 * max(float((hi - lo).max()), 1.0)
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x east (m)")
+    ax.set_ylabel("y north (m)")
+    ax.grid(True, linewidth=0.3, alpha=0.5)
+    if points:
+        ax.legend(loc="upper left", fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    buf = io.BytesIO()
+    with matplotlib.rc_context({"svg.hashsalt": "mavmission"}):
+        fig.savefig(buf, format=fmt, metadata=_metadata(fmt))
+    try:
+        write_bytes_atomic(target, buf.getvalue())
+    except OSError as exc:
+        raise InputError(f"{target}: cannot write plot: {exc.strerror or exc}") from None

@@ -2,9 +2,10 @@
 
 The mission is: takeoff (to ``mission.takeoff_altitude``; default the 2D flight
 ``altitude``, or the z of the path's first vertex in 3D), an optional DO_CHANGE_SPEED, one
-NAV_WAYPOINT per path vertex after the start, then the end action (RTL, LAND at the goal, or
-nothing). Flavours differ only in the home item: ArduPilot's list starts with home at seq 0
-(the vehicle overwrites it with its real home), PX4's has no home item. Commands without a
+NAV_WAYPOINT per path vertex after the start, then the end action (RTL, LAND at the goal,
+LAND at the start after the planned way home for ``return``, or nothing). Flavours differ
+only in the home item: ArduPilot's list starts with home at seq 0 (the vehicle overwrites
+it with its real home), PX4's has no home item. Commands without a
 position (DO_CHANGE_SPEED, RTL) use MAV_FRAME_MISSION on both, because PX4 refuses them in
 a global frame. The geofence (exclusion circles for obstacles, an inclusion polygon for the
 bounds) is a second line of defence the autopilot enforces in flight.
@@ -173,9 +174,10 @@ def build_mission(
             warnings.append(
                 f"end action RTL flies straight from the goal back to home; that line passes "
                 f"over {len(crossed)} obstacle(s) (first: {spec.obstacles[crossed[0]].label}); "
-                "check the RTL altitude or use end: land"
+                "use end: return (a planned way home around the obstacles, landing at the "
+                "start), check the RTL altitude, or use end: land"
             )
-    elif spec.mission.end == "land":
+    elif spec.mission.end in ("land", "return"):
         x, y = items[-1].x, items[-1].y
         items.append(
             MissionItem(
@@ -337,10 +339,13 @@ def _check_path(spec: MapSpec, path: Sequence[Sequence[float]]) -> list[tuple[fl
             raise ValueError(f"path vertex {i} has {len(p)} coordinates; the map is {spec.dim}D")
         if not all(math.isfinite(v) for v in p):
             raise ValueError(f"path vertex {i} is not finite: {p}")
-    for label, want, got in (("start", spec.start, points[0]), ("goal", spec.goal, points[-1])):
+    home = spec.mission.end == "return"
+    end = ("start (end: return)", spec.start) if home else ("goal", spec.goal)
+    for label, want, got in (("start", spec.start, points[0]), (*end, points[-1])):
         if math.dist(want, got) > 1e-6:
+            where = "the start" if home else "the goal"
             raise ValueError(
-                f"path must begin at the start and end at the goal: {label} {want}, path has {got}"
+                f"path must begin at the start and end at {where}: {label} {want}, path has {got}"
             )
     return points
 

@@ -8,6 +8,7 @@ the file, the field path and the offending value. See ``docs/map-format.md``.
 from __future__ import annotations
 
 import difflib
+import itertools
 import math
 import os
 from collections.abc import Callable, Mapping, Sequence
@@ -33,6 +34,7 @@ __all__ = [
     "FIRMWARES",
     "MAX_FILE_BYTES",
     "MAX_OBSTACLES",
+    "MAX_VIA",
     "AltitudeLimits",
     "Bounds",
     "MapSpec",
@@ -49,10 +51,12 @@ __all__ = [
 MAX_FILE_BYTES = 50 * 1024 * 1024
 #: Refuse maps with more obstacles than this (benchmarks go to 5000).
 MAX_OBSTACLES = 200_000
+#: Refuse maps with more via points than this: each one is a leg planned on its own.
+MAX_VIA = 1000
 
 FIRMWARES = ("px4", "ardupilot")
 ALGORITHMS = ("optimal", "seed")
-END_ACTIONS = ("rtl", "land", "none")
+END_ACTIONS = ("rtl", "land", "return", "none")
 ALTITUDE_FRAMES = ("relative", "amsl")
 
 
@@ -167,6 +171,18 @@ class MapSpec:
     polygons: tuple[Polygon, ...] = ()
     #: 2D polyline obstacles with a half-width (power lines, fences), before inflation.
     corridors: tuple[Corridor, ...] = ()
+    #: Points the route passes through, in order, between start and goal (``via``).
+    via: tuple[tuple[float, ...], ...] = ()
+
+    def stops(self) -> tuple[tuple[str, tuple[float, ...]], ...]:
+        """The route's stops with their names: start, ``via[i]``, goal, and start again
+        when ``mission.end`` is ``return`` (the planned way home)."""
+        out = [("start", self.start)]
+        out += [(f"via[{i}]", p) for i, p in enumerate(self.via)]
+        out.append(("goal", self.goal))
+        if self.mission.end == "return":
+            out.append(("start", self.start))
+        return tuple(out)
 
     @property
     def inflation(self) -> float:
@@ -294,6 +310,7 @@ _TOP_KEYS = {
     "obstacles",
     "planner",
     "mission",
+    "via",
 }
 _REQUIRED_TOP = ("version", "origin", "start", "goal", "obstacles")
 
@@ -394,6 +411,7 @@ class _Validator:
         start = self.point(top["start"], "start", None)
         dim = len(start)
         goal = self.point(top["goal"], "goal", dim)
+        via = self.via(top.get("via"), dim)
 
         altitude: float | None = None
         limits: AltitudeLimits | None = None
@@ -448,9 +466,23 @@ class _Validator:
             planner=planner,
             mission=mission,
             polygons=polygons,
+            via=via,
         )
         self.check_endpoints(spec)
         return spec
+
+    def via(self, value: Any, dim: int) -> tuple[tuple[float, ...], ...]:
+        if value is None:
+            return ()
+        if not isinstance(value, list):
+            raise self.fail(
+                "via", f"expected a list of points [[x, y], ...], not {type_name(value)}", value
+            )
+        if len(value) > MAX_VIA:
+            raise self.fail(
+                "via", f"{len(value)} via points; the limit is {MAX_VIA}", has_value=False
+            )
+        return tuple(self.point(p, f"via[{i}]", dim) for i, p in enumerate(value))
 
     def origin(self, value: Any) -> Origin:
         m = self.mapping(value, "origin", {"lat", "lon", "alt"}, ("lat", "lon"))
@@ -705,7 +737,17 @@ class _Validator:
         return MissionOptions(takeoff, speed, acceptance, end, frame)
 
     def check_endpoints(self, spec: MapSpec) -> None:
-        for label, point in (("start", spec.start), ("goal", spec.goal)):
+        named = [("start", spec.start), *((f"via[{i}]", p) for i, p in enumerate(spec.via))]
+        if spec.via:
+            for (before, p), (label, q) in itertools.pairwise([*named, ("goal", spec.goal)]):
+                if p == q:
+                    raise self.fail(
+                        label,
+                        f"is the same point as {before}: a route leg needs two different "
+                        "stops; remove the repeated point",
+                        list(q),
+                    )
+        for label, point in (*named, ("goal", spec.goal)):
             if spec.bounds is not None and not spec.bounds.contains(point):
                 raise self.fail(
                     label,
