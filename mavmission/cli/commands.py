@@ -830,10 +830,11 @@ def _cmd_check(args: argparse.Namespace) -> int:
         f"{len(world.spec.obstacles)} obstacles from {', '.join(world.sources)} "
         f"(clearance {world.clearance:g} m): {verdict}",
         highlight=False,
+        soft_wrap=True,
     )
     console.print(check_table(check))
     for finding in check.findings:
-        console.print(f"  {finding.message}", highlight=False)
+        console.print(f"  {finding.message}", highlight=False, soft_wrap=True)
     for note in check.notes:
         sys.stderr.write(f"mavmission: note: {note}\n")
     if not check.ok:
@@ -841,6 +842,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
             f"  reroute it: mavmission reroute {args.mission} --obstacles "
             f"{' '.join(world.sources)} -o OUT",
             highlight=False,
+            soft_wrap=True,
         )
     return status
 
@@ -944,16 +946,18 @@ def _cmd_reroute(args: argparse.Namespace) -> int:
             f"{result.time_s:.2f} s; wrote {args.output} ({len(result.mission.items)} items, "
             "every leg clear)",
             highlight=False,
+            soft_wrap=True,
         )
         if n:
             console.print(reroute_table(result))
         if args.plot is not None:
-            console.print(f"  plot: {args.plot}", highlight=False)
+            console.print(f"  plot: {args.plot}", highlight=False, soft_wrap=True)
         if upload is not None:
             console.print(
                 f"  uploaded {upload.items} items to system {upload.target_system} "
                 f"({upload.firmware}) on {upload.url}",
                 highlight=False,
+                soft_wrap=True,
             )
     for note in (*result.before.notes, *result.warnings, *lost_in(args.output, result.mission)):
         sys.stderr.write(f"mavmission: note: {note}\n")
