@@ -1,8 +1,8 @@
 """Each stage knows only its neighbour's data: one import rule per subpackage, on the source.
 
 The data flows one way: world -> planning -> mission -> files | mavlink, with the job
-(``pipeline``) and the CLI on top. Walks every import in a module, lazy ones inside
-functions included (``docs/architecture.md`` draws the picture).
+(``pipeline``), the batch engine on top of the job, and the CLI on top. Walks every import
+in a module, lazy ones inside functions included (``docs/architecture.md`` draws the picture).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ PKG = Path(__file__).resolve().parent.parent / "mavmission"
 
 SOCKETS = {"socket", "selectors", "serial", "asyncio"}
 WIRE = SOCKETS | {"pymavlink", "mavsdk"}
-STAGES = ("world", "planning", "mission", "files", "mavlink", "routes", "cli")
+STAGES = ("world", "planning", "mission", "files", "mavlink", "batch", "routes", "cli")
 SHARED = {"mavmission.errors", "mavmission.atomic"}
 
 
@@ -36,8 +36,17 @@ RULES: dict[str, tuple[set[str], set[str]]] = {
     "mavlink": (own("mission"), {"mavsdk", "matplotlib", "rich"}),
     # Existing missions against obstacles: mission items and the planner, no link, no printing.
     "routes": (own("world", "planning", "mission", "files"), WIRE | {"matplotlib", "rich"}),
+    # Many maps through the one job: no second planning path, no vehicle, no terminal.
+    "batch": (
+        own("world", "planning", "mission", "files") | {"mavmission.pipeline"},
+        WIRE | {"rich", "matplotlib", "mavmission.mavlink"},
+    ),
     "cli": (own(*STAGES) | {"mavmission", "mavmission.pipeline"}, {"mavsdk"}),
 }
+#: Outside packages single modules may import although their stage may not: the geodesy
+#: helpers are the one place pymap3d is used (obstacle files are geodetic, so they sit with
+#: the world; see test_only_the_geodesy_module_imports_pymap3d).
+EXCEPTIONS: dict[tuple[str, str], set[str]] = {("world", "geodesy.py"): {"pymap3d"}}
 #: The sans-IO state machines and the frame codec touch no socket; the ground-station side
 #: not even pymavlink (the vehicle builds pymavlink messages, the codec uses its CRC).
 SANS_IO = {"protocol": WIRE, "frames": SOCKETS, "vehicle": SOCKETS}
@@ -75,7 +84,8 @@ def test_import_rules(stage: str) -> None:
     for path in modules_of(stage):
         names = imports_of(path)
         ours = sorted(n for n in names if under(n, {"mavmission"}) and not under(n, allowed))
-        theirs = sorted(n for n in names if under(n, banned))
+        excepted = EXCEPTIONS.get((stage, path.name), set())
+        theirs = sorted(n for n in names if under(n, banned) and not under(n, excepted))
         assert not ours, f"mavmission/{stage}/{path.name} must not import {ours}"
         assert not theirs, f"mavmission/{stage}/{path.name} must not import {theirs}"
 
@@ -96,6 +106,15 @@ def test_only_the_transport_and_the_fake_open_sockets() -> None:
     assert users <= {"mavlink/connection.py", "mavlink/fake.py", "mavlink/faults.py"}
 
 
+def test_only_the_geodesy_module_imports_pymap3d() -> None:
+    users = {
+        str(p.relative_to(PKG))
+        for p in PKG.rglob("*.py")
+        if any(under(n, {"pymap3d"}) for n in imports_of(p))
+    }
+    assert users == {"world/geodesy.py"}
+
+
 def test_shared_modules_import_no_stage() -> None:
     for name in ("errors", "atomic"):
         bad = sorted(n for n in imports_of(PKG / f"{name}.py") if under(n, own(*STAGES)))
@@ -103,8 +122,17 @@ def test_shared_modules_import_no_stage() -> None:
 
 
 def test_the_job_does_not_import_the_cli() -> None:
-    bad = sorted(n for n in imports_of(PKG / "pipeline.py") if under(n, own("cli")))
+    bad = sorted(n for n in imports_of(PKG / "pipeline.py") if under(n, own("cli", "batch")))
     assert not bad
+
+
+def test_only_the_batch_package_imports_dask() -> None:
+    users = {
+        str(p.relative_to(PKG))
+        for p in PKG.rglob("*.py")
+        if any(under(n, {"distributed", "dask"}) for n in imports_of(p))
+    }
+    assert users <= {"batch/engine.py", "batch/job.py"}
 
 
 def _prints(path: Path) -> bool:

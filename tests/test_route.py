@@ -12,12 +12,12 @@ import pytest
 from mavmission.cli import commands as cli
 from mavmission.errors import MapError, NoPathError
 from mavmission.mission.build import build_mission
-from mavmission.mission.geodesy import e7_to_deg, geodetic_to_enu
 from mavmission.mission.mavlink_enums import MavCmd
 from mavmission.pipeline import JobOptions, run_job
 from mavmission.planning.geometry import check_path, path_cost
 from mavmission.planning.problem import Problem
 from mavmission.planning.route import plan_route
+from mavmission.world.geodesy import e7_to_deg, geodetic_to_enu
 from mavmission.world.mapfile import parse_map
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -219,7 +219,7 @@ def test_cli_check_exit_codes_table_and_json(
     ("obstacles", "message"),
     [
         ("missing.yaml", "missing.yaml: file not found"),
-        ("zones.geojson", "zones.geojson: importing obstacles from GeoJSON"),
+        ("zones.kmz", "cannot import obstacles from a '.kmz' file"),
         ("../sphere-field.yaml", "a 3D map (spheres)"),
     ],
 )
@@ -243,3 +243,59 @@ def test_margin_overrides_the_maps_clearance() -> None:
         assert b.clearance == pytest.approx(a.clearance - 40.0)
     with pytest.raises(InputError, match="--margin"):
         read_obstacles([EXAMPLES / "zurich.yaml"], mission, margin=-1.0)
+
+
+def _geojson(path: Path, features: list[dict]) -> Path:  # type: ignore[type-arg]
+    """GeoJSON polygons given in local metres around the mission's home (ORIGIN)."""
+    import pymap3d
+
+    def geo(x: float, y: float) -> list[float]:
+        lat, lon, _ = pymap3d.enu2geodetic(x, y, 0.0, ORIGIN.lat, ORIGIN.lon, ORIGIN.alt)
+        return [float(lon), float(lat)]
+
+    out = []
+    for f in features:
+        ring = [geo(x, y) for x, y in f["ring"]]
+        props = {"name": f["name"], **({"height": f["height"]} if "height" in f else {})}
+        out.append(
+            {
+                "type": "Feature",
+                "properties": props,
+                "geometry": {"type": "Polygon", "coordinates": [[*ring, ring[0]]]},
+            }
+        )
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": out}))
+    return path
+
+
+def test_polygons_from_a_geojson_file_without_a_map(tmp_path: Path) -> None:
+    """No map: the origin is the mission's home, the clearance --margin (default 0)."""
+    hall = {"name": "hall", "ring": [(80, -20), (120, -20), (120, 20), (80, 20)]}
+    kiosk = {"name": "kiosk", "ring": [(180, 80), (220, 80), (200, 120)], "height": 10}
+    zones = _geojson(tmp_path / "zones.geojson", [hall, kiosk])
+    items = [
+        nav(ORIGIN, MavCmd.NAV_TAKEOFF, 0, 0, 30),
+        nav(ORIGIN, MavCmd.NAV_WAYPOINT, 200, 0, 30),  # through the hall
+        nav(ORIGIN, MavCmd.NAV_WAYPOINT, 200, 200, 30),  # over the 10 m kiosk
+        nav(ORIGIN, MavCmd.NAV_LOITER_TURNS, 60, 200, 30, p1=1, p3=40),
+    ]
+    mission = mission_of(ORIGIN, items)
+    world = read_obstacles([zones], mission)
+    assert world.origin_from == "the mission's home" and world.clearance == 0.0
+    check = check_mission(mission, world)
+    assert [(r.leg.a.seq, r.leg.b.seq, r.ok) for r in check.legs] == [
+        (0, 1, False),
+        (1, 2, True),
+        (2, 3, True),
+    ]
+    assert "hall" in (check.legs[0].obstacle or "")
+    # 1 m short of the kiosk's top, the same leg crosses it.
+    low = mission_of(ORIGIN, [*items[:2], nav(ORIGIN, 16, 200, 200, 9), items[3]])
+    assert not check_mission(low, read_obstacles([zones], low)).legs[1].ok
+    # The loiter ring (radius 40 around (60, 200)) is clear; a radius of 200 cuts the hall
+    # (181 to 228 m from the loiter centre).
+    assert not check.findings
+    wide = mission_of(ORIGIN, [*items[:3], nav(ORIGIN, 18, 60, 200, 30, p1=1, p3=200)])
+    (finding,) = check_mission(wide, read_obstacles([zones], wide)).findings
+    assert finding.kind == "loiter" and "hall" in finding.obstacle
+    assert finding.clearance == pytest.approx(-(200 - 181.1), abs=0.2)

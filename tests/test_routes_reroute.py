@@ -321,3 +321,37 @@ def test_reroute_uploads_to_the_vehicle_and_it_holds_the_rerouted_mission(
     for a, b in zip(held.items[1:], written.items[1:], strict=True):
         assert (a.x, a.y) == (b.x, b.y)
     assert sum(1 for it in held.items if it.command in NAV) > 8
+
+
+def test_reroute_around_polygons_and_corridors_from_a_map() -> None:
+    from dataclasses import replace
+
+    from mavmission.world.obstacles import Corridor
+
+    text = MAP + "  - {polygon: [[180, -30], [230, -30], [230, 40], [180, 40]], name: hall}\n"
+    line = Corridor(0, ((300.0, -60.0), (300.0, 60.0)), 3.0, "power line", source="lines.kml")
+    spec = replace(parse_map(text, "poly.yaml"), corridors=(line,))
+    items = [nav(ORIGIN, MavCmd.NAV_TAKEOFF, 0, 0, 30), nav(ORIGIN, 16, 400, 0, 30)]
+    mission = mission_of(ORIGIN, items)
+    world = world_of(spec)
+    before = check_mission(mission, world)
+    assert not before.ok
+    result = reroute_mission(mission, world)
+    (changed,) = result.changed
+    # One turn clears the tree, the hall and the power line, by the planner's checker.
+    import numpy as np
+
+    from mavmission.planning.geometry import check_path
+
+    assert check_path(
+        changed.path,
+        spec.centers(),
+        spec.inflated_radii(),
+        polygons=[np.array(p.vertices) for p in spec.polygons],
+        inflation=spec.inflation,
+        corridors=[np.array(line.points)],
+        corridor_widths=[line.radius + spec.inflation],
+    ).ok
+    kept_in_order(mission, result.mission)
+    back = from_plan(render_mission("x.plan", result.mission), "x.plan")
+    assert check_mission(back, world).ok

@@ -12,7 +12,9 @@ own. See ``docs/routes.md``.
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,29 +25,129 @@ from mavmission.mission.mavlink_enums import command_name
 from mavmission.planning.geometry import CHECK_SLACK_M, check_path, segments_min_clearance
 from mavmission.routes.legs import LOITER_RADIUS_PARAM, MissionLeg, MissionLegs, Stop, mission_legs
 from mavmission.routes.obstacles import World
+from mavmission.world.obstacles import Vertex, point_polygon_distance, point_segment_distance
 
 __all__ = ["Finding", "LegReport", "MissionCheck", "Obstacles", "check_mission"]
 
 
 class Obstacles:
-    """The world's obstacles as arrays, and which of them block a given altitude."""
+    """The world's obstacles (circles, polygons, corridors) and which block an altitude.
+
+    Every verdict goes through the planner's independent checker
+    (:func:`~mavmission.planning.geometry.check_path`), one obstacle kind at a time so that
+    the nearest obstacle can be named.
+    """
 
     def __init__(self, world: World) -> None:
         spec = world.spec
         self.world = world
+        self.clearance = world.clearance
         self.centers = spec.centers()[:, :2] if spec.obstacles else np.zeros((0, 2))
         self.radii = spec.inflated_radii() if spec.obstacles else np.zeros(0)
-        self.tops = np.array(
-            [math.inf if o.height is None else o.height for o in spec.obstacles], dtype=float
-        )
         self.labels = tuple(o.label for o in spec.obstacles)
+        self.polygons = [np.array(p.vertices, dtype=float) for p in spec.polygons]
+        self.polygon_vertices = [p.vertices for p in spec.polygons]
+        self.polygon_labels = tuple(p.label for p in spec.polygons)
+        self.corridors = [np.array(c.points, dtype=float) for c in spec.corridors]
+        self.corridor_widths = np.array([c.radius for c in spec.corridors]) + self.clearance
+        self.corridor_labels = tuple(c.label for c in spec.corridors)
+        self.corridor_points = [c.points for c in spec.corridors]
+        self._tops = {
+            "circle": _tops(spec.obstacles),
+            "polygon": _tops(spec.polygons),
+            "corridor": _tops(spec.corridors),
+        }
 
-    def blocking(self, height: float | None) -> np.ndarray:
-        """Indices of the obstacles that block a vehicle at ``height`` above the origin
-        (all of them when the height is unknown)."""
+    @property
+    def count(self) -> int:
+        return len(self.radii) + len(self.polygons) + len(self.corridors)
+
+    def blocking(self, height: float | None, kind: str = "circle") -> np.ndarray:
+        """Indices of the obstacles of ``kind`` that block a vehicle at ``height`` above the
+        origin (all of them when the height is unknown)."""
+        tops = self._tops[kind]
         if height is None:
-            return np.arange(len(self.radii))
-        return np.nonzero(self.tops + self.world.clearance >= height)[0]
+            return np.arange(len(tops))
+        return np.nonzero(tops + self.clearance >= height)[0]
+
+    def segment(
+        self, a: Sequence[float], b: Sequence[float], height: float | None
+    ) -> tuple[bool, float, str | None]:
+        """Whether a-b keeps the clearance from every obstacle blocking ``height``, its
+        smallest gap, and the obstacle with that gap (None when nothing blocks)."""
+        path = [tuple(a), tuple(b)]
+        ok, best, nearest = True, math.inf, None
+        idx = self.blocking(height, "circle")
+        if len(idx):
+            centers, radii = self.centers[idx], self.radii[idx]
+            verdict = check_path(path, centers, radii)
+            gap, j = segments_min_clearance(path[0], path[1], centers, radii)
+            ok = verdict.ok
+            best, nearest = gap, self.labels[int(idx[j])]
+        none = np.zeros((0, 2)), np.zeros(0)
+        for k in self.blocking(height, "polygon").tolist():
+            verdict = check_path(path, *none, polygons=[self.polygons[k]], inflation=self.clearance)
+            gap = verdict.clearance if verdict.ok else min(verdict.clearance, -CHECK_SLACK_M * 2)
+            ok = ok and verdict.ok
+            if gap < best:
+                best, nearest = gap, self.polygon_labels[k]
+        for k in self.blocking(height, "corridor").tolist():
+            verdict = check_path(
+                path,
+                *none,
+                corridors=[self.corridors[k]],
+                corridor_widths=self.corridor_widths[k : k + 1],
+            )
+            gap = verdict.clearance if verdict.ok else min(verdict.clearance, -CHECK_SLACK_M * 2)
+            ok = ok and verdict.ok
+            if gap < best:
+                best, nearest = gap, self.corridor_labels[k]
+        return ok, best, nearest
+
+    def ring(
+        self, center: Sequence[float], radius: float, height: float | None
+    ) -> tuple[float, str | None]:
+        """The smallest gap between the circle of ``radius`` around ``center`` and a
+        blocking obstacle. A connected region at distances [lo, hi] from the centre (after
+        inflation) meets the ring exactly when lo <= radius <= hi."""
+        c = np.asarray(center, float)
+        best, nearest = math.inf, None
+        idx = self.blocking(height, "circle")
+        if len(idx):
+            d = np.hypot(*(self.centers[idx] - c).T)
+            gaps = np.abs(d - radius) - self.radii[idx]
+            j = int(np.argmin(gaps))
+            best, nearest = float(gaps[j]), self.labels[int(idx[j])]
+        for k in self.blocking(height, "polygon").tolist():
+            ring = self.polygons[k]
+            lo = point_polygon_distance(center, self.polygon_vertices[k]) - self.clearance
+            hi = float(np.hypot(*(ring - c).T).max()) + self.clearance
+            gap = max(lo - radius, radius - hi)
+            if gap < best:
+                best, nearest = gap, self.polygon_labels[k]
+        for k in self.blocking(height, "corridor").tolist():
+            line, width = self.corridors[k], float(self.corridor_widths[k])
+            points = self.corridor_points[k]
+            near = min(point_segment_distance(center, p, q) for p, q in _pieces(points))
+            lo = near - width
+            hi = float(np.hypot(*(line - c).T).max()) + width
+            gap = max(lo - radius, radius - hi)
+            if gap < best:
+                best, nearest = gap, self.corridor_labels[k]
+        return best, nearest
+
+
+def _pieces(points: Sequence[tuple[float, float]]) -> list[tuple[Vertex, Vertex]]:
+    """A polyline's segments (a single point is a segment of length 0)."""
+    if len(points) == 1:
+        return [(points[0], points[0])]
+    return list(itertools.pairwise(points))
+
+
+def _tops(obstacles: Sequence[Any]) -> np.ndarray:
+    return np.array(
+        [math.inf if o.height is None else o.height for o in obstacles], dtype=float
+    ).reshape(-1)
 
 
 @dataclass(frozen=True)
@@ -116,7 +218,7 @@ class MissionCheck:
         return {
             "ok": self.ok,
             "obstacles": list(self.world.sources),
-            "obstacle_count": len(self.world.spec.obstacles),
+            "obstacle_count": Obstacles(self.world).count,
             "clearance": self.world.clearance,
             "origin": {
                 "lat": self.world.origin.lat,
@@ -157,28 +259,17 @@ def check_mission(mission: Mission, world: World) -> MissionCheck:
 
 
 def _check_leg(obstacles: Obstacles, leg: MissionLeg) -> LegReport:
-    idx = obstacles.blocking(leg.lowest)
-    path = [leg.a.xy, leg.b.xy]
-    length = math.dist(*path)
-    if len(idx) == 0:
-        return LegReport(leg, length, math.inf, None, True)
-    centers, radii = obstacles.centers[idx], obstacles.radii[idx]
-    verdict = check_path(path, centers, radii)
-    gap, j = segments_min_clearance(path[0], path[1], centers, radii)
-    k = verdict.obstacle if not verdict.ok and verdict.obstacle >= 0 else j
-    return LegReport(leg, length, gap, obstacles.labels[int(idx[k])], verdict.ok)
+    length = math.dist(leg.a.xy, leg.b.xy)
+    ok, gap, nearest = obstacles.segment(leg.a.xy, leg.b.xy, leg.lowest)
+    return LegReport(leg, length, gap, nearest, ok)
 
 
 def _check_stop(obstacles: Obstacles, stop: Stop) -> list[Finding]:
     if stop.implied:
         return []  # the same place as the stop before, already checked there
-    idx = obstacles.blocking(stop.ground_height)
-    if len(idx) == 0:
+    ok, gap, label = obstacles.segment(stop.xy, stop.xy, stop.ground_height)
+    if ok or label is None:
         return []
-    gap, j = segments_min_clearance(stop.xy, stop.xy, obstacles.centers[idx], obstacles.radii[idx])
-    if gap >= -CHECK_SLACK_M:
-        return []
-    label = obstacles.labels[int(idx[j])]
     column = " (its column down to the ground)" if stop.ground_height == 0.0 else ""
     return [
         Finding(
@@ -187,31 +278,23 @@ def _check_stop(obstacles: Obstacles, stop: Stop) -> list[Finding]:
             label,
             gap,
             f"seq {stop.seq} ({command_name(stop.command)}){column} lies {-gap:.2f} m inside "
-            f"{label} (clearance {obstacles.world.clearance:g} m included)",
+            f"{label} (clearance {obstacles.clearance:g} m included)",
         )
     ]
 
 
 def _check_loiter(obstacles: Obstacles, stop: Stop, radius: float) -> list[Finding]:
-    """The ring of ``radius`` around the stop against each blocking disc: the ring's gap to a
-    disc of inflated radius R at distance d is ``|d - radius| - R``."""
-    idx = obstacles.blocking(stop.height)
-    if len(idx) == 0:
+    gap, label = obstacles.ring(stop.xy, radius, stop.height)
+    if gap >= -CHECK_SLACK_M or label is None:
         return []
-    d = np.hypot(*(obstacles.centers[idx] - np.asarray(stop.xy)).T)
-    gaps = np.abs(d - radius) - obstacles.radii[idx]
-    j = int(np.argmin(gaps))
-    if gaps[j] >= -CHECK_SLACK_M:
-        return []
-    label = obstacles.labels[int(idx[j])]
     return [
         Finding(
             "loiter",
             stop.seq,
             label,
-            float(gaps[j]),
+            gap,
             f"seq {stop.seq} ({command_name(stop.command)}): the loiter circle of radius "
-            f"{radius:g} m cuts {label} by {-float(gaps[j]):.2f} m",
+            f"{radius:g} m cuts {label} by {-gap:.2f} m",
         )
     ]
 

@@ -21,9 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from mavmission.errors import InputError
-from mavmission.mission.geodesy import e7_to_deg, geodetic_to_enu
 from mavmission.mission.items import Mission, MissionItem
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, MavCmd, MavFrame, command_name
+from mavmission.world.geodesy import e7_to_deg, geodetic_to_enu
 from mavmission.world.mapfile import Origin
 
 __all__ = [

@@ -1,5 +1,5 @@
-"""What a mission is checked against: the obstacles of a map file (and, with issue 17's
-importers, of GeoJSON, KML and ``.plan`` geofence files), in local metres around one origin.
+"""What a mission is checked against: the obstacles of a map file and of GeoJSON, KML and
+``.plan`` geofence files (issue 17's importers), in local metres around one origin.
 
 The origin is the map's when a map is given (its obstacles are written around it), else the
 mission's home. The clearance every leg must keep is the map's inflation (vehicle radius +
@@ -61,14 +61,19 @@ def read_obstacles(
     mission: Mission | None = None,
     *,
     margin: float | None = None,
+    corridor_radius: float | None = None,
 ) -> World:
     """Read the obstacle sources given to ``check`` / ``reroute --obstacles``.
 
-    At most one map file (``.yaml``): it gives the origin. Raises :class:`InputError`
-    (exit 2) naming the file for anything it cannot use.
+    At most one map file (``.yaml``): it gives the origin and the clearance. GeoJSON, KML
+    and ``.plan`` geofence files (:func:`mavmission.world.imports.load_obstacles`) add
+    their obstacles around that origin, or around the mission's home when there is no map
+    (clearance ``margin``, default 0). Raises :class:`InputError` (exit 2) naming the file.
     """
+    from mavmission.world.imports import load_obstacles
+
     if not paths:
-        raise InputError("--obstacles: give a map file (.yaml) with the obstacles")
+        raise InputError("--obstacles: give a map file (.yaml) or an obstacle file")
     sources = [os.fspath(p) for p in paths]
     maps = [s for s in sources if Path(s).suffix.lower() in MAP_SUFFIXES]
     others = [s for s in sources if s not in maps]
@@ -77,16 +82,48 @@ def read_obstacles(
             f"--obstacles: {maps[1]}: only one map file (its origin is the local frame); "
             f"already have {maps[0]}"
         )
-    for other in others:
-        raise InputError(
-            f"--obstacles: {other}: importing obstacles from GeoJSON, KML or .plan geofence "
-            "files comes with the obstacle importers (issue 17), not in this build yet; "
-            "give a map file (.yaml)"
-        )
-    spec = load_map(maps[0])
-    world = world_of(spec, margin=margin)
-    del mission  # the origin comes from the map; importer files will use the mission's home
-    return world
+    if maps:
+        spec = load_map(maps[0])
+        origin_from = "the map"
+    else:
+        if mission is None:
+            raise InputError(
+                f"--obstacles: {others[0]}: without a map file the origin is the mission's "
+                "home, and there is no mission"
+            )
+        spec = _bare(origin_of_mission(mission), ", ".join(others))
+        origin_from = "the mission's home"
+    _supported(spec)
+    layers = [load_obstacles(p, spec.origin, corridor_radius=corridor_radius) for p in others]
+    notes = list(spec.notes)
+    for layer in layers:
+        notes += [f"{layer.source}: {n}" for n in layer.notes]
+        if layer.workspace is not None:
+            notes.append(
+                f"{layer.source}: its inclusion zones are not checked (only obstacles are)"
+            )
+    merged = replace(
+        spec,
+        obstacles=spec.obstacles + tuple(c for layer in layers for c in layer.circles),
+        polygons=spec.polygons + tuple(p for layer in layers for p in layer.polygons),
+        corridors=spec.corridors + tuple(c for layer in layers for c in layer.corridors),
+        notes=tuple(notes),
+    )
+    clearance = (merged.inflation if maps else 0.0) if margin is None else _margin(margin)
+    return World(_with_clearance(merged, clearance), tuple(sources), origin_from)
+
+
+def _bare(origin: Origin, source: str) -> MapSpec:
+    """An empty 2D world around ``origin`` for obstacle files without a map."""
+    return MapSpec(
+        source=source,
+        dim=2,
+        origin=origin,
+        start=(0.0, 0.0),
+        goal=(0.0, 0.0),
+        obstacles=(),
+        altitude=1.0,
+    )
 
 
 def origin_of_mission(mission: Mission) -> Origin:
@@ -100,12 +137,6 @@ def _supported(spec: MapSpec) -> None:
         raise InputError(
             f"{spec.source}: a 3D map (spheres): check and reroute work on 2D maps (obstacle "
             "footprints with heights) for now"
-        )
-    if spec.polygons or spec.corridors:
-        raise InputError(
-            f"{spec.source}: polygon and corridor obstacles are read and validated, but "
-            "check and reroute need the polygon checker (issue 17), not in this build yet; "
-            "use circles for now"
         )
 
 

@@ -25,7 +25,6 @@ import numpy as np
 
 from mavmission.errors import MavmissionError, NoPathError
 from mavmission.mission.build import FENCE_CAPACITY
-from mavmission.mission.geodesy import deg_to_e7, enu_to_geodetic
 from mavmission.mission.items import Mission, MissionItem, MissionType
 from mavmission.mission.mavlink_enums import MavCmd, MavFrame, command_name
 from mavmission.planning.dispatch import plan
@@ -34,6 +33,7 @@ from mavmission.planning.problem import PlanResult, Problem
 from mavmission.routes.check import LegReport, MissionCheck, Obstacles, check_mission
 from mavmission.routes.legs import MissionLeg, MissionLegs, z_in_frame
 from mavmission.routes.obstacles import World
+from mavmission.world.geodesy import deg_to_e7, enu_to_geodetic
 
 __all__ = ["QUANTISATION_ALLOWANCE_M", "ChangedLeg", "Reroute", "reroute_mission"]
 
@@ -210,33 +210,38 @@ def _detour(
     """Plan the leg around the obstacles that block its altitude, with the allowance for
     degE7 rounding unless an end of the leg is closer than that to an obstacle."""
     leg = report.leg
-    idx = obstacles.blocking(leg.lowest)
+    h = leg.lowest
     spec = world.spec
     a, b = leg.a.xy, leg.b.xy
-    centers, radii = obstacles.centers[idx], obstacles.radii[idx]
     allowance = QUANTISATION_ALLOWANCE_M
-    for p in (a, b):
-        if len(idx) and float((((centers - p) ** 2).sum(axis=1) ** 0.5 - radii).min()) <= (
-            allowance
-        ):
-            allowance = 0.0
+    if any(obstacles.segment(p, p, h)[1] <= allowance for p in (a, b)):
+        allowance = 0.0
     box = spec.bounds
     bounds = None
     if box is not None and box.polygon is None and box.contains(a) and box.contains(b):
         bounds = (box.min, box.max)
+    circles = obstacles.blocking(h, "circle")
+    polygons = obstacles.blocking(h, "polygon").tolist()
+    corridors = obstacles.blocking(h, "corridor").tolist()
     opts = spec.planner
     problem = Problem(
         start=a,
         goal=b,
-        centers=centers,
-        radii=radii + allowance,
+        centers=obstacles.centers[circles],
+        radii=obstacles.radii[circles] + allowance,
         bounds=bounds,
         turn_cost=opts.turn_cost if turn_cost is None else turn_cost,
         max_turn_deg=opts.max_turn_deg,
         time_limit=opts.time_limit if time_limit is None else time_limit,
         ray_step_deg=opts.ray_step_deg,
         max_depth=opts.max_depth,
-        labels=tuple(obstacles.labels[int(i)] for i in idx),
+        labels=tuple(obstacles.labels[int(i)] for i in circles),
+        polygons=tuple(obstacles.polygons[k] for k in polygons),
+        corridors=tuple(obstacles.corridors[k] for k in corridors),
+        corridor_widths=np.array([obstacles.corridor_widths[k] for k in corridors]) + allowance,
+        inflation=world.clearance + allowance,
+        polygon_labels=tuple(obstacles.polygon_labels[k] for k in polygons),
+        corridor_labels=tuple(obstacles.corridor_labels[k] for k in corridors),
     )
     result = plan(problem, algorithm)
     if not result.found:
