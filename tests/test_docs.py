@@ -32,6 +32,8 @@ def test_every_command_is_documented() -> None:
         "clear",
         "fake-autopilot",
         "batch",
+        "check",
+        "reroute",
     ):
         assert f"## `mavmission {name}`" in doc
 
