@@ -50,7 +50,10 @@ VOLATILE = {"time_s", "timings_s", "files", "plot", "batch"}
 
 
 def comparable(result: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in result.items() if k not in VOLATILE}
+    out = {k: v for k, v in result.items() if k not in VOLATILE}
+    if "legs" in out:  # each leg carries its own planning time
+        out["legs"] = [{k: v for k, v in leg.items() if k not in VOLATILE} for leg in out["legs"]]
+    return out
 
 
 def single_plan(path: Path, tmp: Path, capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:

@@ -296,7 +296,9 @@ def test_a_complex_item_is_refused_clearly_never_dropped(
     out = tmp_path / "out.plan"
     args = ["reroute", str(src), "--obstacles", str(EXAMPLES / "zurich.yaml"), "-o", str(out)]
     assert cli.main(args) == 2
-    assert "complex item 'survey'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    # The reader refuses a survey whose generated items are missing, naming the item.
+    assert "mission.items[2]" in err and "survey" in err
     assert not out.exists()
 
 
