@@ -12,8 +12,8 @@ import math
 from pathlib import Path
 
 import pytest
-from mavmission.cli import main
 
+from mavmission.cli import main
 from mavmission.errors import MissionFileError
 from mavmission.files.missionfile import (
     check_flyable,
