@@ -12,7 +12,17 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-HEAVY = ("pymavlink", "matplotlib", "scipy", "scipy.ndimage", "rich", "mavsdk")
+HEAVY = (
+    "pymavlink",
+    "matplotlib",
+    "scipy",
+    "scipy.ndimage",
+    "rich",
+    "mavsdk",
+    "pymap3d",
+    "shapely",
+    "distributed",
+)
 
 PROBE = """
 import json, sys
@@ -43,7 +53,8 @@ def test_validate_loads_nothing_heavy() -> None:
 
 
 def test_plan_json_on_a_small_2d_map_needs_no_scipy_matplotlib_or_pymavlink() -> None:
-    assert loaded_by("plan", "missions/demo.yaml", "--json") == []
+    # pymap3d converts the path to latitudes and longitudes: the job needs it.
+    assert loaded_by("plan", "missions/demo.yaml", "--json") == ["pymap3d"]
 
 
 def test_plot_brings_matplotlib_only_when_asked(tmp_path: Path) -> None:

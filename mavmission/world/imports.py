@@ -24,7 +24,6 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from mavmission.errors import MapError
-from mavmission.world.geodesy import geodetic_to_enu_many
 from mavmission.world.mapfile import (
     MAX_FILE_BYTES,
     MAX_OBSTACLES,
@@ -216,6 +215,8 @@ def build_layer(
         origin = Origin(first[0], first[1], 0.0)
     lats = [p[0] for s in shapes for p in s.points]
     lons = [p[1] for s in shapes for p in s.points]
+    from mavmission.world.geodesy import geodetic_to_enu_many  # pymap3d: only with files
+
     local = geodetic_to_enu_many(lats, lons, origin)
     check = _Validator(source)
     circles: list[Obstacle] = []
@@ -437,6 +438,8 @@ def bare_map(
     alt = check.number(start[2] if len(start) > 2 else 0.0, "--start", expected="metres AMSL")
     origin = Origin(lat, lon, alt)
     glat, glon = lat_lon(check, goal[0], goal[1], "--goal")
+    from mavmission.world.geodesy import geodetic_to_enu_many  # pymap3d: only with files
+
     ((gx, gy),) = geodetic_to_enu_many([glat], [glon], origin)
     distance = math.hypot(gx, gy)
     if not 0 < distance <= MAX_DISTANCE_M:
