@@ -201,15 +201,15 @@ def unsolvable(
     start = np.array([0.05 * side] * 2)
     goal = rng.uniform(0.4, 0.8, 2) * side
     m = int(rng.integers(8, 13))
-    rad = rng.uniform(4.0, 6.0)
+    rad = max(5.0, 0.05 * side) * rng.uniform(0.9, 1.1)
     ring: list[Poly] = []
     for k in range(m):
         a0 = 2 * math.pi * k / m - 0.1
         a1 = 2 * math.pi * (k + 1) / m + 0.1
         quad = [
             (goal[0] + rad * math.cos(a0), goal[1] + rad * math.sin(a0)),
-            (goal[0] + (rad + 1.5) * math.cos(a0), goal[1] + (rad + 1.5) * math.sin(a0)),
-            (goal[0] + (rad + 1.5) * math.cos(a1), goal[1] + (rad + 1.5) * math.sin(a1)),
+            (goal[0] + (rad + 2.0) * math.cos(a0), goal[1] + (rad + 2.0) * math.sin(a0)),
+            (goal[0] + (rad + 2.0) * math.cos(a1), goal[1] + (rad + 2.0) * math.sin(a1)),
             (goal[0] + rad * math.cos(a1), goal[1] + rad * math.sin(a1)),
         ]
         ring.append([(round(x, 3), round(y, 3)) for x, y in quad])

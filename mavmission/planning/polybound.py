@@ -42,6 +42,8 @@ NEIGHBOURS = 0.5
 #: The enclosure certificate looks at most this far (metres, half the window side) around
 #: the goal and the start; wider enclosures are left to the relaxation.
 ENCLOSURE_HALF = 32.0
+#: ... or this fraction of the workspace size, whichever is larger.
+ENCLOSURE_FRACTION = 0.1
 
 
 @dataclass
@@ -266,7 +268,7 @@ def _cone_pos(rel: Vec | float, span: float) -> Vec:
 
 
 def poly_length_bound(
-    world: PolyWorld, start: Vec, goal: Vec, deadline: float, work: int = 200_000
+    world: PolyWorld, start: Vec, goal: Vec, deadline: float, work: int = 150_000
 ) -> PolyBound:
     """Shortest-path length among the rounded obstacles (lazy; a lower bound at any stop)."""
     active = np.zeros(world.groups, bool)
@@ -312,7 +314,8 @@ def poly_enclosure(
     size = float(np.max(world.search_hi - world.search_lo))
     for name, p, other in (("goal", goal, start), ("start", start, goal)):
         half = 8.0
-        while time.monotonic() < deadline and half < ENCLOSURE_HALF:
+        reach = max(ENCLOSURE_HALF, ENCLOSURE_FRACTION * size)
+        while time.monotonic() < deadline and half < reach:
             half *= 2.0
             cs = max(0.5 * rho, 2.0 * half / 400.0) if rho > 0 else 2.0 * half / 400.0
             lo = np.maximum(p - half, world.search_lo)

@@ -39,13 +39,15 @@ __all__ = ["plan_polygons"]
 #: Lines are kept this far (metres) from the discs they are tangent to, beyond the margin.
 TANGENT_PAD = 1e-7
 #: Directions per side in a source's tangent fan.
-FAN_BINS = 512
+FAN_BINS = 256
 #: Contact discs (within ``CONTACT`` m of a guide) that start lines, at most.
 SOURCES = 40
 CONTACT = 0.3
 #: More sources within ``BAND`` m of a guide on large maps.
 BAND = 1.5
 BAND_SOURCES = 120
+#: Discs seen from the start or the goal (smallest detour first) that also start lines.
+VISIBLE_SOURCES = 30
 #: Interior lines kept for the lane search (the longest runs), start/goal lines always kept.
 MAX_LINES = 1200
 #: Tangent lines around each contact disc (every ``ARC_STEP_DEG`` within its cone), so that
@@ -123,15 +125,22 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
         best, best_cost = fallback, _cost(fallback, tc)
     seen: set[int] = set()
     guides = [guide]
-    big = world.nd > 2000
-    cache: dict[int, LineSet] = {
-        -1: _source_lines(world, start, 0.0, -1, 0),
-        -2: _source_lines(world, goal, 0.0, -1, 1),
-    }
+    big = True
+    cache: dict[int, LineSet] = {-1: _source_lines(world, start, 0.0, -1, 0)}
+    seen_s = _LAST_SEEN[0]
+    cache[-2] = _source_lines(world, goal, 0.0, -1, 1)
+    seen_g = _LAST_SEEN[0]
+    # Discs the start or the goal sees directly, best detour first: where few-turn routes
+    # that the shortest path does not touch turn.
+    vis = np.unique(np.concatenate([seen_s, seen_g]))
+    detour = np.hypot(*(world.dc[vis] - start).T) + np.hypot(*(world.dc[vis] - goal).T)
+    visible = vis[np.argsort(detour, kind="stable")[:VISIBLE_SOURCES]]
     for _round in range(2):
         if time.monotonic() > deadline:
             break
         sources = _sources(world, guides, seen, big)
+        if not _round:
+            sources = np.union1d(sources, visible)
         if not len(sources) and _round:
             break
         seen.update(int(s) for s in sources)
@@ -250,17 +259,23 @@ def _source_lines(world: PolyWorld, ci: Vec, ri: float, i: int, kind: int) -> Li
         origin = ci[None, :] - (oi * rs) * nrm
         fan[oi] = world.free_length(origin, dirs, np.inf)
     P, U = [], []
-    m = world.nd
+    SEEN: list[Vec] = []
+    delta_all = world.dc - ci
+    dist_all = np.hypot(delta_all[:, 0], delta_all[:, 1])
+    # No chord can be longer than the longest fan ray (plus slack): the rest is far away.
+    far = max(float(f.max()) for f in fan.values())
+    near = dist_all - rj - rs <= far * (1 + step) + 1e-6
+    if 0 <= i < world.nd:
+        near[i] = False
+    cand = np.nonzero(near)[0]
     for oi in turns:
         for oj in (1, -1):
-            cj = world.dc
-            delta = cj - ci
-            dist = np.hypot(delta[:, 0], delta[:, 1])
+            delta = np.zeros_like(delta_all)
+            dist = np.zeros_like(dist_all)
+            delta[cand], dist[cand] = delta_all[cand], dist_all[cand]
             k = oj * rj - oi * rs
-            ok = dist > np.abs(k) + 1e-9
-            if 0 <= i < m:
-                ok[i] = False
-            j = np.nonzero(ok)[0]
+            ok = dist[cand] > np.abs(k[cand]) + 1e-9
+            j = cand[ok]
             gamma = np.arctan2(delta[j, 1], delta[j, 0]) - np.arcsin(k[j] / dist[j])
             n = np.stack([-np.sin(gamma), np.cos(gamma)], axis=1)
             th_j = np.arctan2(-oj * n[:, 1], -oj * n[:, 0])
@@ -278,9 +293,16 @@ def _source_lines(world: PolyWorld, ci: Vec, ri: float, i: int, kind: int) -> Li
             s = np.nonzero(good)[0]
             P.append(ci[None, :] - (oi * rs) * n[s])
             U.append(np.stack([np.cos(gamma[s]), np.sin(gamma[s])], axis=1))
+            reached = length[s] <= world.free_length(P[-1], U[-1], length[s] + 1e-9) + 1e-9
+            SEEN.append(j[s][reached])
     p = np.concatenate(P) if P else np.zeros((0, 2))
     u = np.concatenate(U) if U else np.zeros((0, 2))
+    _LAST_SEEN[:] = [np.unique(np.concatenate(SEEN)) if SEEN else np.zeros(0, int)]
     return _runs(world, p, u, kind)
+
+
+#: The discs the last :func:`_source_lines` call reached with a free tangent chord.
+_LAST_SEEN: list[Vec] = [np.zeros(0, int)]
 
 
 def _runs(world: PolyWorld, p: Vec, u: Vec, kind: int) -> LineSet:
