@@ -42,17 +42,29 @@ class Row:
     time_s: float
     path: tuple[tuple[float, ...], ...]
     note: str = ""
+    #: CPU seconds (process time), shown beside the wall time: on a shared, loaded machine
+    #: it is what the run would take alone.
+    cpu_s: float = 0.0
 
 
 def median_time(fn: Callable[[], PlanResult], runs: int) -> tuple[PlanResult, float]:
+    result, wall, _ = median_times(fn, runs)
+    return result, wall
+
+
+def median_times(fn: Callable[[], PlanResult], runs: int) -> tuple[PlanResult, float, float]:
+    """The last result, and the median wall and CPU seconds over ``runs`` runs."""
     times = []
+    cpus = []
     result = None
     for _ in range(runs):
         t = time.perf_counter()
+        c = time.process_time()
         result = fn()
         times.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
     assert result is not None
-    return result, statistics.median(times)
+    return result, statistics.median(times), statistics.median(cpus)
 
 
 def run_ompl(problem: Problem, name: str, budgets: Sequence[float]) -> list[Row]:
@@ -131,12 +143,13 @@ def _greedy_drop(pts: list[tuple[float, ...]], obs: Any) -> list[tuple[float, ..
 
 
 def fmt(row: Row, problem: Problem, lb: float) -> str:
+    cpu = f" (cpu {row.cpu_s:.2f}s)" if row.cpu_s else ""
     if not row.path:
-        return f"none{(' (' + row.note + ')') if row.note else ''}, {row.time_s:.2f}s"
+        return f"none{(' (' + row.note + ')') if row.note else ''}, {row.time_s:.2f}s{cpu}"
     ok = problem.check(row.path).ok
     cost = path_cost(row.path, problem.turn_cost)
     gap = f" x{cost / lb:.3f}" if lb > 0 and math.isfinite(lb) else ""
-    return f"{cost:.1f} ({len(row.path) - 2}){gap}, {row.time_s:.2f}s" + (
+    return f"{cost:.2f} ({len(row.path) - 2}){gap}, {row.time_s:.2f}s{cpu}" + (
         "" if ok else " **INVALID**"
     )
 
@@ -182,9 +195,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for path in files:
         family = _family(path.name)
         problem = Problem.from_map(load_map(path))
-        opt, t_opt = median_time(lambda p=problem: plan(p, "optimal"), runs)
+        opt, t_opt, c_opt = median_times(lambda p=problem: plan(p, "optimal"), runs)
         lb = opt.lower_bound
-        rows = [Row("optimal", t_opt, opt.waypoints, "" if opt.found else opt.status.value)]
+        rows = [Row("optimal", t_opt, opt.waypoints, "" if opt.found else opt.status.value, c_opt)]
         if have_seed:
             sp = replace(problem, time_limit=args.seed_time)
             try:
