@@ -17,12 +17,13 @@ from typing import TYPE_CHECKING, Any
 from mavmission.errors import MissionFileError, NoPathError
 from mavmission.mission.items import Mission
 from mavmission.planning.problem import PlanResult, Problem
+from mavmission.planning.route import Leg
 from mavmission.world.mapfile import MapSpec
 
 if TYPE_CHECKING:
     from mavmission.mavlink.connection import ProgressCallback
 
-__all__ = ["JobOptions", "JobReport", "run_job"]
+__all__ = ["JobOptions", "JobReport", "check_writable", "run_job"]
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,8 @@ class JobOptions:
     turn_cost: float | None = None
     time_limit: float | None = None
     fence: bool = True
+    #: Merge and simplify polygon fences to fit the vehicle's fence storage.
+    fence_simplify: bool = False
     altitude_frame: str | None = None
     plan_file: str | None = None
     wpl_file: str | None = None
@@ -61,9 +64,12 @@ class JobReport:
     upload: Any = None  # link.UploadReport when an upload happened
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    #: The route's legs (start -> via[0] -> ... -> goal [-> start]); one for a plain map.
+    legs: tuple[Leg, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         out = self.result.to_json()
+        out["legs"] = [leg.to_json() for leg in self.legs]
         out["map"] = self.spec.source
         out["turn_cost"] = self.problem.turn_cost
         out["mission"] = {
@@ -103,7 +109,7 @@ def run_job(
     """
     from mavmission.files.missionfile import export_files, file_kind
     from mavmission.mission.build import build_mission
-    from mavmission.planning.dispatch import plan
+    from mavmission.planning.route import plan_route
 
     if options.upload_url is not None:
         from mavmission.mavlink.url import parse_url
@@ -111,27 +117,35 @@ def run_job(
         parse_url(options.upload_url)  # a bad URL is bad input: fail before planning
     for target in (options.plan_file, options.wpl_file):
         if target is not None:
-            file_kind(target)
+            file_kind(target, writing=True)
     for target in _outputs(options):
-        _check_writable(target)
+        check_writable(target)
     timings: dict[str, float] = {}
 
     t0 = time.perf_counter()
     problem = Problem.from_map(spec, turn_cost=options.turn_cost, time_limit=options.time_limit)
-    result = plan(problem, options.algorithm or spec.planner.algorithm)
+    route = plan_route(problem, spec.stops(), options.algorithm or spec.planner.algorithm)
+    result = route.result
     timings["plan"] = time.perf_counter() - t0
     if not result.found:
-        raise NoPathError(result.reason or result.status.value, result.to_json())
+        details = result.to_json()
+        details["legs"] = [leg.to_json() for leg in route.legs]
+        raise NoPathError(result.reason or result.status.value, details)
 
     t0 = time.perf_counter()
     mission = build_mission(
-        spec, result.waypoints, fence=options.fence, altitude_frame=options.altitude_frame
+        spec,
+        result.waypoints,
+        fence=options.fence,
+        altitude_frame=options.altitude_frame,
+        fence_simplify=options.fence_simplify,
     )
     timings["build"] = time.perf_counter() - t0
 
-    report = JobReport(spec, problem, result, mission, timings=timings)
+    report = JobReport(spec, problem, result, mission, timings=timings, legs=route.legs)
     if problem.dropped:
         report.warnings.append(problem.dropped)
+    report.warnings.extend(route.warnings)
     t0 = time.perf_counter()
     if options.plot_file is not None:
         from mavmission.files.plot import plot_plan
@@ -142,6 +156,7 @@ def run_job(
             options.plot_file,
             title=spec.name,
             raw_radii=problem.radii - spec.inflation,
+            world=spec,
         )
         report.plot = os.fspath(options.plot_file)
     report.files = export_files(
@@ -177,6 +192,7 @@ def run_job(
                     result.waypoints,
                     fence=options.fence,
                     altitude_frame=options.altitude_frame,
+                    fence_simplify=options.fence_simplify,
                 )
                 report.warnings.append(
                     f"the map says firmware {mission.firmware} but the vehicle on "
@@ -200,7 +216,7 @@ def _outputs(options: JobOptions) -> list[str]:
     return [os.fspath(f) for f in files if f is not None]
 
 
-def _check_writable(target: str) -> None:
+def check_writable(target: str) -> None:
     """Fail before anything is written if an output cannot be: no half-finished job.
 
     Each file is written atomically, but without this check a good ``-o`` next to an

@@ -8,6 +8,7 @@ the file, the field path and the offending value. See ``docs/map-format.md``.
 from __future__ import annotations
 
 import difflib
+import itertools
 import math
 import os
 from collections.abc import Callable, Mapping, Sequence
@@ -23,6 +24,7 @@ from mavmission.world.obstacles import (
     Polygon,
     point_in_polygon,
     point_polygon_distance,
+    point_segment_distance,
     self_intersection,
     signed_area,
 )
@@ -33,6 +35,7 @@ __all__ = [
     "FIRMWARES",
     "MAX_FILE_BYTES",
     "MAX_OBSTACLES",
+    "MAX_VIA",
     "AltitudeLimits",
     "Bounds",
     "MapSpec",
@@ -49,10 +52,12 @@ __all__ = [
 MAX_FILE_BYTES = 50 * 1024 * 1024
 #: Refuse maps with more obstacles than this (benchmarks go to 5000).
 MAX_OBSTACLES = 200_000
+#: Refuse maps with more via points than this: each one is a leg planned on its own.
+MAX_VIA = 1000
 
 FIRMWARES = ("px4", "ardupilot")
 ALGORITHMS = ("optimal", "seed")
-END_ACTIONS = ("rtl", "land", "none")
+END_ACTIONS = ("rtl", "land", "return", "none")
 ALTITUDE_FRAMES = ("relative", "amsl")
 
 
@@ -75,11 +80,17 @@ class Obstacle:
     name: str | None = None
     #: Metres above the origin; None = infinitely tall.
     height: float | None = None
+    #: The file it was imported from; None when written in the map itself.
+    source: str | None = None
 
     @property
     def label(self) -> str:
-        """How errors and reports refer to it: ``obstacles[3] 'water tower'``."""
-        return f"obstacles[{self.index}]" + (f" {self.name!r}" if self.name else "")
+        """How errors and reports refer to it: ``obstacles[3] 'water tower'``, or
+        ``zones.geojson: feature 2 'mast'`` for an imported one."""
+        where = (
+            f"{self.source}: feature {self.index}" if self.source else f"obstacles[{self.index}]"
+        )
+        return where + (f" {self.name!r}" if self.name else "")
 
 
 @dataclass(frozen=True)
@@ -167,11 +178,35 @@ class MapSpec:
     polygons: tuple[Polygon, ...] = ()
     #: 2D polyline obstacles with a half-width (power lines, fences), before inflation.
     corridors: tuple[Corridor, ...] = ()
+    #: What importing changed or left out (holes filled, empty features), for ``validate``.
+    notes: tuple[str, ...] = ()
+    #: Points the route passes through, in order, between start and goal (``via``).
+    via: tuple[tuple[float, ...], ...] = ()
+
+    def stops(self) -> tuple[tuple[str, tuple[float, ...]], ...]:
+        """The route's stops with their names: start, ``via[i]``, goal, and start again
+        when ``mission.end`` is ``return`` (the planned way home)."""
+        out = [("start", self.start)]
+        out += [(f"via[{i}]", p) for i, p in enumerate(self.via)]
+        out.append(("goal", self.goal))
+        if self.mission.end == "return":
+            out.append(("start", self.start))
+        return tuple(out)
 
     @property
     def inflation(self) -> float:
         """What is added to every obstacle radius: vehicle radius plus safety margin."""
         return self.vehicle.radius + self.safety_margin
+
+    def flies_over(self, height: float | None) -> bool:
+        """Whether a 2D path at ``altitude`` clears an obstacle of ``height`` (metres above
+        the origin) from above: its height plus the inflation is below the altitude."""
+        return (
+            self.dim == 2
+            and height is not None
+            and self.altitude is not None
+            and height + self.inflation < self.altitude
+        )
 
     def centers(self) -> np.ndarray:
         """Obstacle centres as an (N, dim) float array."""
@@ -294,6 +329,8 @@ _TOP_KEYS = {
     "obstacles",
     "planner",
     "mission",
+    "include",
+    "via",
 }
 _REQUIRED_TOP = ("version", "origin", "start", "goal", "obstacles")
 
@@ -394,6 +431,7 @@ class _Validator:
         start = self.point(top["start"], "start", None)
         dim = len(start)
         goal = self.point(top["goal"], "goal", dim)
+        via = self.via(top.get("via"), dim)
 
         altitude: float | None = None
         limits: AltitudeLimits | None = None
@@ -448,9 +486,68 @@ class _Validator:
             planner=planner,
             mission=mission,
             polygons=polygons,
+            via=via,
         )
-        self.check_endpoints(spec)
-        return spec
+        includes = self.includes(top.get("include"), dim)
+        if not includes:
+            self.check_endpoints(spec)
+            return spec
+        from mavmission.world.imports import load_obstacles, with_layers
+
+        layers = [load_obstacles(path, origin, corridor_radius=r) for path, r in includes]
+        return with_layers(spec, layers)
+
+    def includes(self, value: Any, dim: int) -> list[tuple[str, float | None]]:
+        """``include:`` entries as (path, corridor radius), paths relative to the map file."""
+        if value is None:
+            return []
+        if not isinstance(value, list):
+            raise self.fail(
+                "include",
+                f"expected a list of obstacle files (GeoJSON, KML, .plan), not {type_name(value)}",
+                value,
+            )
+        if value and dim != 2:
+            raise self.fail(
+                "include",
+                "obstacle files hold 2D obstacles (polygons, circles, corridors); a 3D map "
+                "takes spheres",
+                has_value=False,
+            )
+        base = os.path.dirname(self.source) if not self.source.startswith("<") else ""
+        out: list[tuple[str, float | None]] = []
+        for i, item in enumerate(value):
+            where = f"include[{i}]"
+            radius: float | None = None
+            if isinstance(item, dict):
+                m = self.mapping(item, where, {"file", "radius"}, ("file",))
+                name = self.string(m["file"], f"{where}.file")
+                if m.get("radius") is not None:
+                    radius = self.number(
+                        m["radius"],
+                        f"{where}.radius",
+                        check=lambda r: r > 0,
+                        expected="a half-width > 0 metres for lines without a radius",
+                    )
+            else:
+                name = self.string(item, where)
+            if not name:
+                raise self.fail(where, "expected a file name", item)
+            out.append((os.path.join(base, name), radius))
+        return out
+
+    def via(self, value: Any, dim: int) -> tuple[tuple[float, ...], ...]:
+        if value is None:
+            return ()
+        if not isinstance(value, list):
+            raise self.fail(
+                "via", f"expected a list of points [[x, y], ...], not {type_name(value)}", value
+            )
+        if len(value) > MAX_VIA:
+            raise self.fail(
+                "via", f"{len(value)} via points; the limit is {MAX_VIA}", has_value=False
+            )
+        return tuple(self.point(p, f"via[{i}]", dim) for i, p in enumerate(value))
 
     def origin(self, value: Any) -> Origin:
         m = self.mapping(value, "origin", {"lat", "lon", "alt"}, ("lat", "lon"))
@@ -705,11 +802,26 @@ class _Validator:
         return MissionOptions(takeoff, speed, acceptance, end, frame)
 
     def check_endpoints(self, spec: MapSpec) -> None:
-        for label, point in (("start", spec.start), ("goal", spec.goal)):
+        named = [("start", spec.start), *((f"via[{i}]", p) for i, p in enumerate(spec.via))]
+        if spec.via:
+            for (before, p), (label, q) in itertools.pairwise([*named, ("goal", spec.goal)]):
+                if p == q:
+                    raise self.fail(
+                        label,
+                        f"is the same point as {before}: a route leg needs two different "
+                        "stops; remove the repeated point",
+                        list(q),
+                    )
+        for label, point in (*named, ("goal", spec.goal)):
             if spec.bounds is not None and not spec.bounds.contains(point):
+                shape = (
+                    f"the workspace polygon ({len(spec.bounds.polygon)} vertices, "
+                    if spec.bounds.polygon is not None
+                    else "bounds ("
+                )
                 raise self.fail(
                     label,
-                    f"lies outside bounds (min {fmt(spec.bounds.min)}, max {fmt(spec.bounds.max)})",
+                    f"lies outside {shape}min {fmt(spec.bounds.min)}, max {fmt(spec.bounds.max)})",
                     list(point),
                 )
             limits = spec.altitude_limits
@@ -719,6 +831,18 @@ class _Validator:
                     f"z lies outside the altitude limits [{limits.min:g}, {limits.max:g}]",
                     list(point),
                 )
+            for cor in spec.corridors:
+                gap = min(
+                    point_segment_distance(point, a, b) for a, b in itertools.pairwise(cor.points)
+                )
+                if gap - cor.radius <= spec.inflation:
+                    raise self.fail(
+                        label,
+                        f"lies {max(gap - cor.radius, 0.0):g} m from {cor.label} (half-width "
+                        f"{cor.radius:g} m, inflated by {spec.inflation:g} m = vehicle "
+                        f"{spec.vehicle.radius:g} + margin {spec.safety_margin:g}); move it",
+                        list(point),
+                    )
             for poly in spec.polygons:
                 distance = point_polygon_distance(point, poly.vertices)
                 if distance <= spec.inflation:
