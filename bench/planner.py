@@ -162,6 +162,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--only", default="optimal,seed,ompl", help="methods to run")
     ap.add_argument("--match", default="*.yaml", help="glob on map file names")
     ap.add_argument("--seed-time", type=float, default=5.0, help="seed planner budget (s)")
+    ap.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        help="optimal planner's safety-net time limit (s), instead of the map's",
+    )
     args = ap.parse_args(argv)
     methods = set(args.only.split(","))
     runs = 1 if args.quick else 3
@@ -195,6 +201,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for path in files:
         family = _family(path.name)
         problem = Problem.from_map(load_map(path))
+        if args.time_limit is not None:
+            problem = replace(problem, time_limit=args.time_limit)
         opt, t_opt, c_opt = median_times(lambda p=problem: plan(p, "optimal"), runs)
         lb = opt.lower_bound
         rows = [Row("optimal", t_opt, opt.waypoints, "" if opt.found else opt.status.value, c_opt)]

@@ -100,7 +100,8 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
             certificate="enclosure",
         )
     lap("enclosure")
-    lb = poly_length_bound(world, start, goal, min(deadline, time.monotonic() + 0.4 * budget))
+    # Work-bounded (same answer on any machine); the deadline is only the safety net.
+    lb = poly_length_bound(world, start, goal, deadline)
     lap("bound")
     if not lb.feasible:
         return done(
