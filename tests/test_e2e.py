@@ -548,3 +548,30 @@ def test_dry_run_sends_nothing_and_writes_files(tmp_path: Path) -> None:
     assert "skipped (--dry-run)" in out.stdout
     assert plan.is_file() and wpl.is_file()
     assert store_lists(store) == {"mission": [], "fence": [], "rally": []}
+
+
+# --------------------------------------------------------------------------- polygons
+
+
+CITY = Path(__file__).resolve().parent.parent / "missions" / "city-block.yaml"
+
+
+def test_polygon_fence_uploads_as_vertex_items_and_reads_back(tmp_path: Path) -> None:
+    """The city block (buildings from GeoJSON, fence from QGC, no-fly zone from KML) fits the
+    fake's 64 fence items only simplified; the vehicle then holds exactly the .plan."""
+    out, plan, store = _plan_and_upload(tmp_path, CITY, "px4", "--json", "--fence-simplify")
+    _no_traceback(out)
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report["upload"]["verified"] is True
+    held = store_lists(store)
+    assert_vehicle_holds_plan(held, plan, "px4", fence=True)
+    commands = {it.command for it in held["fence"]}
+    assert commands == {5001, 5002, 5004}  # inclusion ring, exclusion polygons, the crane
+
+
+def test_an_unsimplified_polygon_fence_overflows_the_fake_and_says_so(tmp_path: Path) -> None:
+    out, _, _ = _plan_and_upload(tmp_path, CITY, "px4")
+    _no_traceback(out)
+    assert out.returncode == 4, out.stderr
+    assert "no space for 72 fence items" in out.stderr and "--fence-simplify" in out.stderr

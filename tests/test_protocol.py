@@ -489,3 +489,14 @@ def test_unanswered_resends_widen_into_an_in_order_burst() -> None:
     assert run_until_timeout(op, clock) == [Item(op.items[1]), Item(op.items[2])]
     op.receive(Request(2))
     assert run_until_timeout(op, clock) == [Item(op.items[2])]
+
+
+def test_a_full_fence_store_says_how_to_fit_the_fence() -> None:
+    clock = FakeClock()
+    fence = items(70, MissionType.FENCE)
+    op = UploadOp(fence, timing=TIMING, clock=clock, mission_type=MissionType.FENCE)
+    op.start()
+    op.receive(Ack(4, mission_type=MissionType.FENCE))
+    assert isinstance(op.error, MissionRejected)
+    text = str(op.error)
+    assert "no space for 70 fence items" in text and "--fence-simplify" in text

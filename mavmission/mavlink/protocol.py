@@ -304,7 +304,14 @@ def describe_result(
             f" at item seq {item.seq} (command {command_name(item.command)}, "
             f"frame {frame_name(item.frame)})"
         )
-    if result == 4:
+    if result == 4 and mission_type == 1:
+        n = f"{count} fence items" if count is not None else "the fence items"
+        hint = (
+            f"the vehicle has no space for {n} ({name}); PX4 stores about 64 fence items by "
+            "default, ArduPilot about 84 on a Pixhawk (each polygon vertex is one); plan with "
+            "--fence-simplify, fly with --no-fence, or merge obstacles"
+        )
+    elif result == 4:
         n = f"{count} items" if count is not None else "the items"
         hint = (
             f"the vehicle has no space for {n} ({name}); PX4 boards hold about 500 mission "
