@@ -4,16 +4,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 from rich.table import Table
 
-from mavmission.mission.items import Mission, MissionItem
+from mavmission.mission.items import ComplexItem, Mission, MissionItem
 from mavmission.mission.mavlink_enums import GLOBAL_FRAMES, command_name, frame_name
 from mavmission.world.geodesy import e7_to_deg
 
-__all__ = ["mission_tables", "print_batch", "print_mission"]
+if TYPE_CHECKING:
+    from mavmission.routes.check import MissionCheck
+    from mavmission.routes.reroute import Reroute
+
+__all__ = ["check_table", "mission_tables", "print_batch", "print_mission", "reroute_table"]
 
 
 def _p(value: float) -> str:
@@ -28,6 +32,10 @@ def _table(title: str, items: tuple[MissionItem, ...]) -> Table:
         if it.frame in GLOBAL_FRAMES:
             lat, lon = f"{e7_to_deg(it.x):.7f}", f"{e7_to_deg(it.y):.7f}"
             alt = f"{it.z:.2f}"
+            if it.above_terrain is not None:
+                # QGroundControl's "calculated above terrain": AMSL once computed.
+                computed = "not computed" if math.isnan(it.z) else alt
+                alt = f"terrain+{it.above_terrain:g} ({computed})"
         else:
             lat = lon = alt = "-"
         table.add_row(
@@ -42,9 +50,24 @@ def _table(title: str, items: tuple[MissionItem, ...]) -> Table:
     return table
 
 
+def _complex_table(complex_items: tuple[ComplexItem, ...]) -> Table:
+    table = Table(
+        title="complex items (expanded into their stored waypoints)", title_justify="left"
+    )
+    for name in ("kind", "items", "boundary (lat, lon)"):
+        table.add_column(name, justify="left")
+    for c in complex_items:
+        corners = "; ".join(f"{lat:.7f}, {lon:.7f}" for lat, lon in c.boundary) or "-"
+        table.add_row(c.kind, f"{c.first_seq}-{c.last_seq}", corners)
+    return table
+
+
 def mission_tables(mission: Mission) -> list[Table]:
-    """One table for the mission list, and one each for fence and rally when present."""
+    """One table for the mission list, one for surveys, and one each for fence and rally
+    when present."""
     tables = [_table("mission", mission.items)]
+    if mission.complex_items:
+        tables.append(_complex_table(mission.complex_items))
     if mission.fence:
         tables.append(_table("geofence", mission.fence))
     if mission.rally:
@@ -57,17 +80,64 @@ def print_mission(mission: Mission, *, title: str, console: Console | None = Non
     out = console or Console()
     if console is None and not out.is_terminal:
         out = Console(width=160)  # pipes and files get whole names, not "NAV_WA…"
-    home = (
-        "none"
-        if mission.home is None
-        else f"{mission.home[0]:.7f}, {mission.home[1]:.7f}, {mission.home[2]:.2f} m AMSL"
-    )
+    if mission.home is None:
+        home = "none"
+    else:
+        lat, lon, alt = mission.home
+        height = "altitude unknown" if math.isnan(alt) else f"{alt:.2f} m AMSL"
+        home = f"{lat:.7f}, {lon:.7f}, {height}"
     out.print(
         f"{title}: {mission.firmware}, altitude {mission.altitude_frame}, home {home}",
         highlight=False,
     )
     for table in mission_tables(mission):
         out.print(table)
+
+
+def _m(value: float | None) -> str:
+    return "-" if value is None or not math.isfinite(value) else f"{value:.2f}"
+
+
+def check_table(check: MissionCheck) -> Table:
+    """``mavmission check``: one row per leg, its clearance and the nearest obstacle."""
+    table = Table(title="legs", title_justify="left")
+    for name in ("from", "to", "", "length m", "clearance m", "nearest obstacle", "verdict"):
+        table.add_column(name, justify="right" if name.endswith(" m") else "left")
+    for r in check.legs:
+        leg = r.leg
+        to = f"home (RTL {leg.rtl_seq})" if leg.kind == "rtl" else f"{leg.b.seq}"
+        what = f"{command_name(leg.a.command)} -> " + (
+            "home" if leg.kind == "rtl" else command_name(leg.b.command)
+        )
+        table.add_row(
+            str(leg.a.seq),
+            to,
+            what,
+            f"{r.length:.1f}",
+            _m(r.clearance),
+            r.obstacle or "-",
+            "clear" if r.ok else "CROSSES",
+        )
+    return table
+
+
+def reroute_table(reroute: Reroute) -> Table:
+    """``mavmission reroute``: one row per changed leg."""
+    table = Table(title="changed legs", title_justify="left")
+    for name in ("from", "to", "crossed", "added waypoints", "extra length m", "extra cost"):
+        table.add_column(name, justify="left" if name == "crossed" else "right")
+    for c in reroute.changed:
+        to = f"home (RTL {c.leg.rtl_seq})" if c.leg.kind == "rtl" else str(c.leg.b.seq)
+        seqs = ", ".join(str(s) for s in c.added_seqs)
+        table.add_row(
+            str(c.leg.a.seq),
+            to,
+            c.obstacle,
+            f"{c.added} (seq {seqs})",
+            f"{c.extra_length:.2f}",
+            f"{c.extra_cost:.2f}",
+        )
+    return table
 
 
 #: A batch table lists every map up to this many; beyond, only the maps without "ok".

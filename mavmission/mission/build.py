@@ -2,9 +2,10 @@
 
 The mission is: takeoff (to ``mission.takeoff_altitude``; default the 2D flight
 ``altitude``, or the z of the path's first vertex in 3D), an optional DO_CHANGE_SPEED, one
-NAV_WAYPOINT per path vertex after the start, then the end action (RTL, LAND at the goal, or
-nothing). Flavours differ only in the home item: ArduPilot's list starts with home at seq 0
-(the vehicle overwrites it with its real home), PX4's has no home item. Commands without a
+NAV_WAYPOINT per path vertex after the start, then the end action (RTL, LAND at the goal,
+LAND at the start after the planned way home for ``return``, or nothing). Flavours differ
+only in the home item: ArduPilot's list starts with home at seq 0 (the vehicle overwrites
+it with its real home), PX4's has no home item. Commands without a
 position (DO_CHANGE_SPEED, RTL) use MAV_FRAME_MISSION on both, because PX4 refuses them in
 a global frame. The geofence (exclusion circles for circles, exclusion polygons for polygons
 and corridors, an inclusion polygon for the bounds) is a second line of defence the
@@ -36,6 +37,7 @@ __all__ = [
     "SPEED_TYPE_GROUND",
     "build_mission",
     "flavour_warnings",
+    "home_item",
     "mission_frame",
     "planned_home",
     "retarget",
@@ -178,9 +180,10 @@ def build_mission(
             warnings.append(
                 f"end action RTL flies straight from the goal back to home; that line passes "
                 f"over {len(crossed)} obstacle(s) (first: {spec.obstacles[crossed[0]].label}); "
-                "check the RTL altitude or use end: land"
+                "use end: return (a planned way home around the obstacles, landing at the "
+                "start), check the RTL altitude, or use end: land"
             )
-    elif spec.mission.end == "land":
+    elif spec.mission.end in ("land", "return"):
         x, y = items[-1].x, items[-1].y
         items.append(
             MissionItem(
@@ -229,24 +232,19 @@ def retarget(mission: Mission, firmware: str) -> Mission:
         raise ValueError(f"firmware must be px4 or ardupilot, got {firmware!r}")
     if firmware == mission.firmware:
         return mission
-    if firmware == "ardupilot":
+    if firmware == "ardupilot" and not mission.items:
+        items: tuple[MissionItem, ...] = ()
+        delta = 0
+    elif firmware == "ardupilot":
         if mission.home is None:
             raise ValueError("cannot make an ArduPilot mission without a home position")
-        lat, lon, alt = mission.home
-        home = MissionItem(
-            seq=0,
-            frame=MavFrame.GLOBAL_INT,
-            command=MavCmd.NAV_WAYPOINT,
-            current=1,
-            x=deg_to_e7(lat, limit=90.0),
-            y=deg_to_e7(lon),
-            z=alt,
-        )
         shifted = [_shift_jump(it, +1).with_seq(it.seq + 1) for it in mission.items]
-        items = (home, *shifted)
+        items = (home_item(mission.home), *shifted)
+        delta = +1
     else:
         rest = mission.items[1:]
         items = tuple(_shift_jump(it, -1).with_seq(it.seq - 1) for it in rest)
+        delta = -1
     return Mission(
         firmware=firmware,
         items=items,
@@ -255,6 +253,26 @@ def retarget(mission: Mission, firmware: str) -> Mission:
         home=mission.home,
         altitude_frame=mission.altitude_frame,
         warnings=mission.warnings,
+        complex_items=tuple(c.shifted(delta) for c in mission.complex_items),
+    )
+
+
+def home_item(home: tuple[float, float, float]) -> MissionItem:
+    """ArduPilot's seq-0 item for a planned home.
+
+    A home whose altitude is unknown (NaN) becomes "0 m above home" (frame 6), which is true
+    by definition and is what Mission Planner and ArduPilot's own files write in that case.
+    """
+    lat, lon, alt = home
+    unknown = math.isnan(alt)
+    return MissionItem(
+        seq=0,
+        frame=MavFrame.GLOBAL_RELATIVE_ALT_INT if unknown else MavFrame.GLOBAL_INT,
+        command=MavCmd.NAV_WAYPOINT,
+        current=1,
+        x=deg_to_e7(lat, limit=90.0),
+        y=deg_to_e7(lon),
+        z=0.0 if unknown else alt,
     )
 
 
@@ -346,10 +364,13 @@ def _check_path(spec: MapSpec, path: Sequence[Sequence[float]]) -> list[tuple[fl
             raise ValueError(f"path vertex {i} has {len(p)} coordinates; the map is {spec.dim}D")
         if not all(math.isfinite(v) for v in p):
             raise ValueError(f"path vertex {i} is not finite: {p}")
-    for label, want, got in (("start", spec.start, points[0]), ("goal", spec.goal, points[-1])):
+    home = spec.mission.end == "return"
+    end = ("start (end: return)", spec.start) if home else ("goal", spec.goal)
+    for label, want, got in (("start", spec.start, points[0]), (*end, points[-1])):
         if math.dist(want, got) > 1e-6:
+            where = "the start" if home else "the goal"
             raise ValueError(
-                f"path must begin at the start and end at the goal: {label} {want}, path has {got}"
+                f"path must begin at the start and end at {where}: {label} {want}, path has {got}"
             )
     return points
 
