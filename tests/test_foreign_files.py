@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from mavmission.cli.main import main
+from mavmission.cli import main
 from mavmission.errors import MissionFileError
 from mavmission.files.missionfile import (
     check_flyable,
