@@ -354,12 +354,13 @@ def test_a_map_over_its_hard_timeout_is_reported_and_its_worker_freed(tmp_path: 
 
     from mavmission.batch.engine import local_cluster, plan_many
 
-    heavy = MISSIONS / "dense-forest.yaml"  # >= 2.6 s of planning
+    # dense-forest plans in 2.6 s or more: far past 0.3 s even if the start event is late.
+    heavy = MISSIONS / "dense-forest.yaml"
     (quick,) = write_fields(tmp_path, [5], 20, clear_line=True)
     with local_cluster(1) as cluster, Client(cluster) as client:
-        outcomes = list(plan_many([heavy, quick], client, map_timeout=1.0))
+        outcomes = list(plan_many([heavy, quick], client, map_timeout=0.3))
     by_name = {o.name: o for o in outcomes}
-    assert by_name["dense-forest"].status == "timeout"
+    assert by_name["dense-forest"].status == "timeout", outcomes
     assert "--map-timeout" in by_name["dense-forest"].error
     assert by_name[quick.stem].status == "ok", outcomes
 
