@@ -10,11 +10,8 @@ import pymap3d
 import pytest
 
 from mavmission.cli import main
-from mavmission.errors import InputError
 from mavmission.files.qgcplan import from_plan
 from mavmission.mission.mavlink_enums import MavCmd
-from mavmission.planning.problem import Problem
-from mavmission.world.mapfile import parse_map
 
 START = (47.397742, 8.545594)
 GOAL = (47.3995, 8.5475)
@@ -46,21 +43,6 @@ def block(x: float, y: float, w: float, name: str = "block") -> dict:
         "properties": {"name": name},
         "geometry": {"type": "Polygon", "coordinates": [ring]},
     }
-
-
-def _plans_polygons() -> bool:
-    text = "version: 1\norigin: {lat: 47, lon: 8}\nstart: [0, 0]\ngoal: [9, 0]\naltitude: 5\n"
-    spec = parse_map(text + "obstacles:\n  - {polygon: [[4, 3], [5, 3], [5, 4]]}\n", "m.yaml")
-    try:
-        Problem.from_map(spec)
-    except InputError:
-        return False
-    return True
-
-
-needs_polygon_planner = pytest.mark.skipif(
-    not _plans_polygons(), reason="the planners do not plan around polygons yet (issue 17)"
-)
 
 
 def test_validate_an_obstacle_file_prints_one_line(
@@ -150,20 +132,52 @@ def test_a_bad_start_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> Non
     assert exc.value.code == 2 and "expected LAT,LON" in capsys.readouterr().err
 
 
-@needs_polygon_planner
 def test_plan_around_buildings_from_a_geojson_file(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
+    the_map = tmp_path / "m.yaml"
+    the_map.write_text(
+        f"version: 1\norigin: {{lat: {START[0]}, lon: {START[1]}, alt: 488}}\nstart: [0, 0]\n"
+        "goal: [143.88, 195.45]\naltitude: 30\nsafety_margin: 1\nobstacles: []\n"
+    )
     buildings = _write(tmp_path / "city.geojson", [block(50, 80, 40, "hall"), mast(200, 200, 8)])
     out = tmp_path / "mission.plan"
-    args = ["plan", "--start", f"{START[0]},{START[1]}", "--goal", f"{GOAL[0]},{GOAL[1]}"]
-    args += ["--altitude", "30", "--obstacles", str(buildings), "-o", str(out), "--json"]
+    args = ["plan", str(the_map), "--obstacles", str(buildings), "-o", str(out), "--json"]
     assert main(args) == 0
     result = json.loads(capsys.readouterr().out)
-    assert result["mission"]["fence_items"] == 4 + 1
+    assert result["mission"]["fence_items"] == 4 + 1 and len(result["path"]) >= 3
     mission = from_plan(out.read_text(), str(out))
     commands = sorted({it.command for it in mission.fence})
     assert commands == [
         MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
         MavCmd.NAV_FENCE_CIRCLE_EXCLUSION,
     ]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="planner bug (polyplan): with zero inflation (the map-free defaults: vehicle radius "
+    "0, margin 0) poly_length_bound reports no path around a single square",
+)
+def test_plan_without_a_map_around_a_building(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    buildings = _write(tmp_path / "city.geojson", [block(50, 80, 40, "hall")])
+    args = ["plan", "--start", f"{START[0]},{START[1]}", "--goal", f"{GOAL[0]},{GOAL[1]}"]
+    args += ["--altitude", "30", "--obstacles", str(buildings), "--json"]
+    assert main(args) == 0
+
+
+def test_plan_the_city_block_with_a_simplified_fence(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    root = Path(__file__).resolve().parent.parent
+    out = tmp_path / "city.plan"
+    args = ["plan", str(root / "missions" / "city-block.yaml"), "--fence-simplify", "-o", str(out)]
+    assert main([*args, "--json"]) == 0
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert result["mission"]["fence_items"] <= 64  # PX4's default fence storage
+    assert "usually stores at most" not in captured.err
+    mission = from_plan(out.read_text(), str(out))
+    assert mission.fence[0].command == MavCmd.NAV_FENCE_POLYGON_VERTEX_INCLUSION

@@ -35,6 +35,7 @@ __all__ = [
     "FIRMWARES",
     "MAX_FILE_BYTES",
     "MAX_OBSTACLES",
+    "MAX_VIA",
     "AltitudeLimits",
     "Bounds",
     "MapSpec",
@@ -51,10 +52,12 @@ __all__ = [
 MAX_FILE_BYTES = 50 * 1024 * 1024
 #: Refuse maps with more obstacles than this (benchmarks go to 5000).
 MAX_OBSTACLES = 200_000
+#: Refuse maps with more via points than this: each one is a leg planned on its own.
+MAX_VIA = 1000
 
 FIRMWARES = ("px4", "ardupilot")
 ALGORITHMS = ("optimal", "seed")
-END_ACTIONS = ("rtl", "land", "none")
+END_ACTIONS = ("rtl", "land", "return", "none")
 ALTITUDE_FRAMES = ("relative", "amsl")
 
 
@@ -177,11 +180,33 @@ class MapSpec:
     corridors: tuple[Corridor, ...] = ()
     #: What importing changed or left out (holes filled, empty features), for ``validate``.
     notes: tuple[str, ...] = ()
+    #: Points the route passes through, in order, between start and goal (``via``).
+    via: tuple[tuple[float, ...], ...] = ()
+
+    def stops(self) -> tuple[tuple[str, tuple[float, ...]], ...]:
+        """The route's stops with their names: start, ``via[i]``, goal, and start again
+        when ``mission.end`` is ``return`` (the planned way home)."""
+        out = [("start", self.start)]
+        out += [(f"via[{i}]", p) for i, p in enumerate(self.via)]
+        out.append(("goal", self.goal))
+        if self.mission.end == "return":
+            out.append(("start", self.start))
+        return tuple(out)
 
     @property
     def inflation(self) -> float:
         """What is added to every obstacle radius: vehicle radius plus safety margin."""
         return self.vehicle.radius + self.safety_margin
+
+    def flies_over(self, height: float | None) -> bool:
+        """Whether a 2D path at ``altitude`` clears an obstacle of ``height`` (metres above
+        the origin) from above: its height plus the inflation is below the altitude."""
+        return (
+            self.dim == 2
+            and height is not None
+            and self.altitude is not None
+            and height + self.inflation < self.altitude
+        )
 
     def centers(self) -> np.ndarray:
         """Obstacle centres as an (N, dim) float array."""
@@ -305,6 +330,7 @@ _TOP_KEYS = {
     "planner",
     "mission",
     "include",
+    "via",
 }
 _REQUIRED_TOP = ("version", "origin", "start", "goal", "obstacles")
 
@@ -405,6 +431,7 @@ class _Validator:
         start = self.point(top["start"], "start", None)
         dim = len(start)
         goal = self.point(top["goal"], "goal", dim)
+        via = self.via(top.get("via"), dim)
 
         altitude: float | None = None
         limits: AltitudeLimits | None = None
@@ -459,6 +486,7 @@ class _Validator:
             planner=planner,
             mission=mission,
             polygons=polygons,
+            via=via,
         )
         includes = self.includes(top.get("include"), dim)
         if not includes:
@@ -507,6 +535,19 @@ class _Validator:
                 raise self.fail(where, "expected a file name", item)
             out.append((os.path.join(base, name), radius))
         return out
+
+    def via(self, value: Any, dim: int) -> tuple[tuple[float, ...], ...]:
+        if value is None:
+            return ()
+        if not isinstance(value, list):
+            raise self.fail(
+                "via", f"expected a list of points [[x, y], ...], not {type_name(value)}", value
+            )
+        if len(value) > MAX_VIA:
+            raise self.fail(
+                "via", f"{len(value)} via points; the limit is {MAX_VIA}", has_value=False
+            )
+        return tuple(self.point(p, f"via[{i}]", dim) for i, p in enumerate(value))
 
     def origin(self, value: Any) -> Origin:
         m = self.mapping(value, "origin", {"lat", "lon", "alt"}, ("lat", "lon"))
@@ -761,7 +802,17 @@ class _Validator:
         return MissionOptions(takeoff, speed, acceptance, end, frame)
 
     def check_endpoints(self, spec: MapSpec) -> None:
-        for label, point in (("start", spec.start), ("goal", spec.goal)):
+        named = [("start", spec.start), *((f"via[{i}]", p) for i, p in enumerate(spec.via))]
+        if spec.via:
+            for (before, p), (label, q) in itertools.pairwise([*named, ("goal", spec.goal)]):
+                if p == q:
+                    raise self.fail(
+                        label,
+                        f"is the same point as {before}: a route leg needs two different "
+                        "stops; remove the repeated point",
+                        list(q),
+                    )
+        for label, point in (*named, ("goal", spec.goal)):
             if spec.bounds is not None and not spec.bounds.contains(point):
                 shape = (
                     f"the workspace polygon ({len(spec.bounds.polygon)} vertices, "
