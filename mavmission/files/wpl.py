@@ -29,7 +29,6 @@ from typing import NoReturn
 
 from mavmission.errors import MissionFileError
 from mavmission.mission.build import flavour_warnings, home_item, planned_home
-from mavmission.mission.geodesy import deg_to_e7, e7_to_deg
 from mavmission.mission.items import Mission, MissionItem, MissionType, local_xy
 from mavmission.mission.mavlink_enums import (
     GLOBAL_FRAMES,
@@ -40,6 +39,7 @@ from mavmission.mission.mavlink_enums import (
     frame_name,
     wire_frame,
 )
+from mavmission.world.geodesy import deg_to_e7, e7_to_deg
 from mavmission.world.mapfile import FIRMWARES
 
 __all__ = ["HEADER", "from_wpl", "to_wpl", "wpl_list"]

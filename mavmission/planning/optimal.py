@@ -44,7 +44,7 @@ from mavmission.planning.lowerbound import (
 )
 from mavmission.planning.neighbours import SMALL_N
 from mavmission.planning.problem import PlanResult, PlanStatus, Point, Problem
-from mavmission.planning.spatial import Obstacles
+from mavmission.planning.spatial import FreeSpace, Obstacles
 
 #: Work cap of the lower-bound computation (circle builds x relaxation size).
 LB_WORK = 3_000
@@ -150,6 +150,11 @@ def plan_optimal(problem: Problem, params: SearchParams | None = None) -> PlanRe
             turn_cost=tc,
             stats=dict(stats),
         )
+
+    if problem.has_polygons and problem.dim == 2:
+        from mavmission.planning.polyplan import plan_polygons
+
+        return plan_polygons(problem, deadline, done)
 
     # ---- trivial proofs
     for name, p in (("start", start), ("goal", goal)):
@@ -748,7 +753,7 @@ def fan_search(
 
 def refine_path(
     path: list[np.ndarray],
-    obs: Obstacles,
+    obs: FreeSpace,
     tc: float,
     max_turn: float | None,
     deadline: float,
@@ -818,7 +823,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def _drop_vertices(
-    pts: list[np.ndarray], obs: Obstacles, max_turn: float | None
+    pts: list[np.ndarray], obs: FreeSpace, max_turn: float | None
 ) -> list[np.ndarray]:
     """Remove vertices whose neighbours see each other, the biggest saving first."""
     changed = True
@@ -844,7 +849,7 @@ def _drop_vertices(
 
 
 def _merge_vertices(
-    pts: list[np.ndarray], obs: Obstacles, tc: float, max_turn: float | None
+    pts: list[np.ndarray], obs: FreeSpace, tc: float, max_turn: float | None
 ) -> list[np.ndarray]:
     """Replace vertices i..j by the crossing of segments (i-1, i) and (j, j+1) when cheaper."""
     if len(pts[0]) != 2:
