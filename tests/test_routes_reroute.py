@@ -96,6 +96,7 @@ def test_every_example_mission_reroutes_and_keeps_every_item(
     out.write_text(render_mission(out, result.mission))
     back = read_mission_file(out, firmware=mission.firmware)
     assert check_mission(back, world).ok
+    assert reroute_mission(back, world).changed == ()  # nothing left to reroute
     spec = load_map(EXAMPLES / obstacles)
     assert independent_crossings(back, _heightless(spec)) == []
 
@@ -355,3 +356,21 @@ def test_reroute_around_polygons_and_corridors_from_a_map() -> None:
     kept_in_order(mission, result.mission)
     back = from_plan(render_mission("x.plan", result.mission), "x.plan")
     assert check_mission(back, world).ok
+
+
+def test_a_rerouted_plan_passes_check_against_its_own_geofence(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--fence writes the obstacles as exclusion circles; read back through the .plan
+    geofence importer (no map: around the mission's home), they are clear of every leg."""
+    out = tmp_path / "fenced.plan"
+    args = ["reroute", str(EXAMPLES / "zurich-inspection.plan")]
+    args += ["--obstacles", str(EXAMPLES / "zurich.yaml"), "-o", str(out), "--fence"]
+    assert cli.main(args) == 0
+    capsys.readouterr()
+    assert cli.main(["check", str(out), "--obstacles", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["obstacle_count"] == 5 and doc["origin"]["from"] == "the mission's home"
+    assert (
+        cli.main(["check", str(EXAMPLES / "zurich-inspection.plan"), "--obstacles", str(out)]) == 3
+    )
