@@ -150,6 +150,7 @@ def run_job(
             options.plot_file,
             title=spec.name,
             raw_radii=problem.radii - spec.inflation,
+            via=spec.via,
         )
         report.plot = os.fspath(options.plot_file)
     report.files = export_files(

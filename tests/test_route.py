@@ -204,3 +204,11 @@ mission: {end: land}
 def test_bad_via_points_are_named(via: str, message: str) -> None:
     with pytest.raises(MapError, match=message.replace("[", r"\[").replace("]", r"\]")):
         spec(via)
+
+
+def test_the_plot_marks_the_via_points(tmp_path: Path) -> None:
+    s = spec("[[200, 250], [300, 0]]")
+    svg = tmp_path / "route.svg"
+    run_job(s, JobOptions(plot_file=str(svg)))
+    text = svg.read_text()
+    assert "via[0]" in text and "via[1]" in text

@@ -81,7 +81,15 @@ def _m(value: float | None) -> str:
 def check_table(check: MissionCheck) -> Table:
     """``mavmission check``: one row per leg, its clearance and the nearest obstacle."""
     table = Table(title="legs", title_justify="left")
-    for name in ("from", "to", "", "length m", "clearance m", "nearest obstacle", "verdict"):
+    for name in (
+        "from",
+        "to",
+        "commands",
+        "length m",
+        "clearance m",
+        "nearest obstacle",
+        "verdict",
+    ):
         table.add_column(name, justify="right" if name.endswith(" m") else "left")
     for r in check.legs:
         leg = r.leg

@@ -48,8 +48,11 @@ def plot_plan(
     *,
     title: str | None = None,
     raw_radii: np.ndarray | None = None,
+    via: Sequence[Sequence[float]] = (),
 ) -> None:
     """Render ``problem`` and ``result`` to ``path`` (``.png`` or ``.svg``, by suffix).
+
+    ``via`` (a route's via points) are marked and named ``via[i]``.
 
     ``raw_radii`` (same order as the obstacles) draws each un-inflated circle inside its
     inflated outline. Raises :class:`InputError` naming the file for an unknown suffix, a
@@ -68,7 +71,7 @@ def plot_plan(
     n = len(problem.radii)
     if raw_radii is not None and len(raw_radii) != n:
         raise InputError(f"{target}: raw_radii has {len(raw_radii)} values for {n} obstacles")
-    data = _render(problem, result, fmt, title, raw_radii)
+    data = _render(problem, result, fmt, title, raw_radii, via)
     try:
         write_bytes_atomic(target, data)
     except OSError as exc:
@@ -95,6 +98,7 @@ def _render(
     fmt: str,
     title: str | None,
     raw_radii: np.ndarray | None,
+    via: Sequence[Sequence[float]] = (),
 ) -> bytes:
     # Figure without pyplot: no global state, no GUI backend, safe in threads and tests.
     dim = problem.dim
@@ -106,6 +110,17 @@ def _render(
     waypoints = np.asarray(result.waypoints, float).reshape(-1, dim)
     for ax, (i, j) in zip(axes, views, strict=True):
         _draw_view(ax, problem, centers, radii, raw_radii, waypoints, i, j)
+        for k, p in enumerate(via):
+            ax.plot(
+                p[i], p[j], "D", color="#e08e0b", markersize=8, zorder=5,
+                label="via" if k == 0 else None,
+            )  # fmt: skip
+            ax.annotate(
+                f"via[{k}]", (p[i], p[j]), xytext=(5, -11), textcoords="offset points",
+                fontsize=8, color="#a05f00", zorder=6,
+            )  # fmt: skip
+        if via:
+            ax.legend(loc="upper left", fontsize=8)
     if dim == 3:
         axes[0].set_title("top view (x-y)")
         axes[1].set_title("side view (x-z)")
