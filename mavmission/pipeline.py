@@ -34,6 +34,8 @@ class JobOptions:
     turn_cost: float | None = None
     time_limit: float | None = None
     fence: bool = True
+    #: Merge and simplify polygon fences to fit the vehicle's fence storage.
+    fence_simplify: bool = False
     altitude_frame: str | None = None
     plan_file: str | None = None
     wpl_file: str | None = None
@@ -115,7 +117,7 @@ def run_job(
         parse_url(options.upload_url)  # a bad URL is bad input: fail before planning
     for target in (options.plan_file, options.wpl_file):
         if target is not None:
-            file_kind(target)
+            file_kind(target, writing=True)
     for target in _outputs(options):
         check_writable(target)
     timings: dict[str, float] = {}
@@ -132,7 +134,11 @@ def run_job(
 
     t0 = time.perf_counter()
     mission = build_mission(
-        spec, result.waypoints, fence=options.fence, altitude_frame=options.altitude_frame
+        spec,
+        result.waypoints,
+        fence=options.fence,
+        altitude_frame=options.altitude_frame,
+        fence_simplify=options.fence_simplify,
     )
     timings["build"] = time.perf_counter() - t0
 
@@ -151,6 +157,7 @@ def run_job(
             title=spec.name,
             raw_radii=problem.radii - spec.inflation,
             via=spec.via,
+            world=spec,
         )
         report.plot = os.fspath(options.plot_file)
     report.files = export_files(
@@ -186,6 +193,7 @@ def run_job(
                     result.waypoints,
                     fence=options.fence,
                     altitude_frame=options.altitude_frame,
+                    fence_simplify=options.fence_simplify,
                 )
                 report.warnings.append(
                     f"the map says firmware {mission.firmware} but the vehicle on "

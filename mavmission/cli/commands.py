@@ -356,11 +356,12 @@ class _ProgressView:
 
 
 def _cmd_upload(args: argparse.Namespace) -> int:
-    from mavmission.files.missionfile import read_mission_file
+    from mavmission.files.missionfile import check_flyable, read_mission_file
     from mavmission.mavlink.protocol import type_name
     from mavmission.mavlink.transfers import upload_mission
 
     mission = read_mission_file(args.file)  # bad files fail before any socket opens
+    check_flyable(args.file, mission)
     key, timing = _link_setup(args)
     view = _ProgressView()
     try:
@@ -394,7 +395,7 @@ def _cmd_download(args: argparse.Namespace) -> int:
     from mavmission.files.missionfile import file_kind, lost_in, write_mission_file
     from mavmission.mavlink.transfers import download_mission
 
-    file_kind(args.output)  # an unknown suffix fails before any socket opens
+    file_kind(args.output, writing=True)  # an unknown suffix fails before any socket opens
     key, timing = _link_setup(args)
     view = _ProgressView()
     try:
@@ -639,6 +640,13 @@ def _add_plan(sub: argparse._SubParsersAction[_Parser]) -> None:
         "already on the vehicle stays: `mavmission clear URL` removes it",
     )
     p.add_argument(
+        "--fence-simplify",
+        action="store_true",
+        help="merge overlapping polygon fences and cut their vertices to fit the vehicle's "
+        "fence storage; every simplified zone still covers its obstacles and stays inside "
+        "their inflated outline",
+    )
+    p.add_argument(
         "--altitude-frame",
         choices=("relative", "amsl"),
         default=None,
@@ -667,6 +675,7 @@ def _job_options(args: argparse.Namespace) -> Any:
         turn_cost=args.turn_cost,
         time_limit=args.time_limit,
         fence=args.fence,
+        fence_simplify=args.fence_simplify,
         altitude_frame=args.altitude_frame,
         plan_file=args.output,
         wpl_file=args.wpl,

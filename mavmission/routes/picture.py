@@ -33,4 +33,5 @@ def plot_reroute(reroute: Reroute, path: str | os.PathLike[str]) -> None:
         stops=[s.xy for s in kept],
         stop_labels=[str(s.seq) for s in kept],
         title=title,
+        world=spec,
     )
