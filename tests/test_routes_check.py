@@ -8,6 +8,8 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mavmission.cli import commands as cli
 from mavmission.errors import InputError
@@ -299,3 +301,56 @@ def test_polygons_from_a_geojson_file_without_a_map(tmp_path: Path) -> None:
     (finding,) = check_mission(wide, read_obstacles([zones], wide)).findings
     assert finding.kind == "loiter" and "hall" in finding.obstacle
     assert finding.clearance == pytest.approx(-(200 - 181.1), abs=0.2)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-200, 200), st.floats(-200, 200), st.floats(2, 40), st.floats(2, 40)),
+        min_size=1,
+        max_size=12,
+    ),
+    st.lists(st.tuples(st.floats(-200, 200), st.floats(-200, 200)), min_size=2, max_size=2),
+    st.floats(0, 5),
+)
+def test_property_pruned_leg_checks_match_every_polygon_checked(
+    boxes: list[tuple[float, float, float, float]],
+    segment: list[tuple[float, float]],
+    clearance: float,
+) -> None:
+    """Polygons and corridors are visited nearest bounding box first and skipped once
+    they cannot be nearer: the verdict and the smallest gap are those of checking each
+    one with check_path."""
+    import numpy as np
+
+    from mavmission.planning.geometry import check_path
+    from mavmission.routes.check import Obstacles
+    from mavmission.routes.obstacles import World
+    from mavmission.world.obstacles import Corridor, Polygon
+
+    polygons = tuple(
+        Polygon(i, ((x, y), (x + w, y), (x + w, y + h), (x, y + h)))
+        for i, (x, y, w, h) in enumerate(boxes[::2])
+    )
+    corridors = tuple(
+        Corridor(i, ((x, y), (x + w, y + h)), 1.5) for i, (x, y, w, h) in enumerate(boxes[1::2])
+    )
+    spec = replace(
+        SPEC, obstacles=(), polygons=polygons, corridors=corridors, safety_margin=clearance
+    )
+    obstacles = Obstacles(World(spec, ("t",)))
+    ok, best, _ = obstacles.segment(segment[0], segment[1], None)
+    none = np.zeros((0, 2)), np.zeros(0)
+    brute_ok, brute = True, float("inf")
+    for p in polygons:
+        v = check_path(segment, *none, polygons=[np.array(p.vertices)], inflation=clearance)
+        brute_ok &= v.ok
+        brute = min(brute, v.clearance if v.ok else min(v.clearance, -2e-9))
+    for c in corridors:
+        v = check_path(
+            segment, *none, corridors=[np.array(c.points)], corridor_widths=[1.5 + clearance]
+        )
+        brute_ok &= v.ok
+        brute = min(brute, v.clearance if v.ok else min(v.clearance, -2e-9))
+    assert ok == brute_ok
+    assert best == pytest.approx(brute, abs=1e-9)

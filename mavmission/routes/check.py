@@ -52,11 +52,38 @@ class Obstacles:
         self.corridor_widths = np.array([c.radius for c in spec.corridors]) + self.clearance
         self.corridor_labels = tuple(c.label for c in spec.corridors)
         self.corridor_points = [c.points for c in spec.corridors]
+        self._boxes = {"polygon": _boxes(self.polygons), "corridor": _boxes(self.corridors)}
         self._tops = {
             "circle": _tops(spec.obstacles),
             "polygon": _tops(spec.polygons),
             "corridor": _tops(spec.corridors),
         }
+
+    def _nearest_first(
+        self, kind: str, height: float | None, a: Sequence[float], b: Sequence[float]
+    ) -> list[tuple[int, float]]:
+        """The blocking polygons or corridors with a lower bound on their gap to a-b (the
+        distance between bounding boxes, less the clearance), smallest bound first: a city's
+        footprints are not each checked against every leg."""
+        idx = self.blocking(height, kind)
+        if len(idx) == 0:
+            return []
+        boxes = self._boxes[kind][idx]
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        dx = np.maximum(0.0, np.maximum(boxes[:, 0] - hi[0], lo[0] - boxes[:, 2]))
+        dy = np.maximum(0.0, np.maximum(boxes[:, 1] - hi[1], lo[1] - boxes[:, 3]))
+        pad = self.clearance if kind == "polygon" else self.corridor_widths[idx]
+        # Also: the box's centre's distance to the segment, less its half diagonal (tighter
+        # for the long diagonal legs whose own box holds half a city).
+        centre = 0.5 * (boxes[:, :2] + boxes[:, 2:])
+        half = 0.5 * np.hypot(boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1])
+        av, d = np.asarray(a, float), np.asarray(b, float) - np.asarray(a, float)
+        dd = float(d @ d)
+        t = np.zeros(len(idx)) if dd == 0.0 else np.clip((centre - av) @ d / dd, 0.0, 1.0)
+        to_centre = np.hypot(*(centre - (av + t[:, None] * d)).T)
+        bounds = np.maximum(np.hypot(dx, dy), to_centre - half) - pad
+        order = np.argsort(bounds, kind="stable")
+        return [(int(idx[i]), float(bounds[i])) for i in order]
 
     @property
     def count(self) -> int:
@@ -85,13 +112,17 @@ class Obstacles:
             ok = verdict.ok
             best, nearest = gap, self.labels[int(idx[j])]
         none = np.zeros((0, 2)), np.zeros(0)
-        for k in self.blocking(height, "polygon").tolist():
+        for k, bound in self._nearest_first("polygon", height, a, b):
+            if bound >= best:
+                break  # its gap is at least the bound: neither nearer nor crossing
             verdict = check_path(path, *none, polygons=[self.polygons[k]], inflation=self.clearance)
             gap = verdict.clearance if verdict.ok else min(verdict.clearance, -CHECK_SLACK_M * 2)
             ok = ok and verdict.ok
             if gap < best:
                 best, nearest = gap, self.polygon_labels[k]
-        for k in self.blocking(height, "corridor").tolist():
+        for k, bound in self._nearest_first("corridor", height, a, b):
+            if bound >= best:
+                break
             verdict = check_path(
                 path,
                 *none,
@@ -142,6 +173,13 @@ def _pieces(points: Sequence[tuple[float, float]]) -> list[tuple[Vertex, Vertex]
     if len(points) == 1:
         return [(points[0], points[0])]
     return list(itertools.pairwise(points))
+
+
+def _boxes(shapes: Sequence[np.ndarray]) -> np.ndarray:
+    """(n, 4) bounding boxes (min x, min y, max x, max y)."""
+    if not shapes:
+        return np.zeros((0, 4))
+    return np.array([[*s.min(axis=0), *s.max(axis=0)] for s in shapes], dtype=float)
 
 
 def _tops(obstacles: Sequence[Any]) -> np.ndarray:
