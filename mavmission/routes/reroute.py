@@ -10,6 +10,8 @@ destination's altitude frame, with its acceptance radius. DO_JUMP targets are re
 to the items they pointed at. RTL's straight line home is rerouted by waypoints that end
 above home, before the RTL item. The rerouted mission is checked again, as written (degE7
 positions, float altitudes), before it is handed back: it passes :func:`check_mission`.
+A QGroundControl survey or corridor scan, which the reader expanded into its stored
+waypoints, is rerouted through them like any other legs.
 """
 
 from __future__ import annotations
@@ -159,7 +161,14 @@ def reroute_mission(
         planned.append((report, result, time.perf_counter() - t_leg))
         inserts[report.leg.insert_at] = _waypoints(mission, legs, world, report.leg, result)
     items, new_seq = _merged(mission, inserts)
-    rerouted = replace(mission, items=tuple(items))
+    by_old_seq = {mission.items[i].seq: s for i, s in new_seq.items()}
+    # A survey's waypoints stay its waypoints: detours inside it become part of it, the
+    # detour into its first waypoint belongs to the leg before it.
+    complexes = tuple(
+        replace(c, first_seq=by_old_seq[c.first_seq], last_seq=by_old_seq[c.last_seq])
+        for c in mission.complex_items
+    )
+    rerouted = replace(mission, items=tuple(items), complex_items=complexes)
     changed = []
     for report, result, seconds in planned:
         first = new_seq[report.leg.insert_at] - len(inserts[report.leg.insert_at])
