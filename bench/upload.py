@@ -82,10 +82,15 @@ class Vehicle:
 
 
 @contextlib.contextmanager
-def our_fake(loss: float, seed: int) -> Iterator[Vehicle]:
+def our_fake(
+    loss: float, seed: int, dup: float = 0.0, reorder: float = 0.0, abandon: bool = False
+) -> Iterator[Vehicle]:
     with tempfile.TemporaryDirectory() as tmp:
         store = Path(tmp) / "held.json"
         args = ["--loss", str(loss), "--seed", str(seed), "--store", str(store)]
+        args += ["--dup", str(dup), "--reorder", str(reorder)]
+        if abandon:  # downloads served like MAVSDK's server, abandoned after 5 repeats
+            args += ["--abandon-download", "5"]
         with spawn_fake_autopilot("udpin:127.0.0.1:0", *args, timeout_s=TRY_TIMEOUT_S + 60) as p:
 
             def held() -> list[MissionItem] | None:
@@ -101,8 +106,11 @@ def our_fake(loss: float, seed: int) -> Iterator[Vehicle]:
 
 
 @contextlib.contextmanager
-def mavsdk_server(loss: float, seed: int) -> Iterator[Vehicle]:
+def mavsdk_server(
+    loss: float, seed: int, dup: float = 0.0, reorder: float = 0.0, abandon: bool = False
+) -> Iterator[Vehicle]:
     cmd = [sys.executable, __file__, "--serve-mavsdk", "--loss", str(loss), "--seed", str(seed)]
+    cmd += ["--dup", str(dup), "--reorder", str(reorder)]
     proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None and proc.stdin is not None
     try:
@@ -139,7 +147,7 @@ def mavsdk_server(loss: float, seed: int) -> Iterator[Vehicle]:
             proc.wait(5)
 
 
-def serve_mavsdk(loss: float, seed: int) -> int:
+def serve_mavsdk(loss: float, seed: int, dup: float = 0.0, reorder: float = 0.0) -> int:
     """Helper process: MAVSDK mission_raw_server behind a lossy relay, until stdin closes."""
     import mavsdk
     from mavsdk.plugins.mission_raw_server import MissionRawServer
@@ -180,7 +188,8 @@ def serve_mavsdk(loss: float, seed: int) -> int:
                 print("incoming " + json.dumps(rows), flush=True)
 
     server.subscribe_incoming_mission(incoming)
-    relay = UdpRelay(port, FaultSpec(loss=loss, seed=seed), timeout_s=TRY_TIMEOUT_S + 60)
+    spec = FaultSpec(loss=loss, dup=dup, reorder=reorder, seed=seed)
+    relay = UdpRelay(port, spec, timeout_s=TRY_TIMEOUT_S + 60)
     print(f"listening on udpin:127.0.0.1:{relay.port}", flush=True)
     sys.stdin.read()  # until the parent closes our stdin
     relay.stop()
@@ -272,9 +281,20 @@ class Cell:
 
 
 def run_cell(
-    client: str, vehicle: str, n: int, loss: float, tries: int, *, verify: bool = False
+    client: str,
+    vehicle: str,
+    n: int,
+    loss: float,
+    tries: int,
+    *,
+    verify: bool = False,
+    dup: float = 0.0,
+    reorder: float = 0.0,
+    abandon: bool = False,
 ) -> Cell:
-    return run_cells([client], vehicle, n, loss, tries, verify=verify)[client]
+    return run_cells(
+        [client], vehicle, n, loss, tries, verify=verify, dup=dup, reorder=reorder, abandon=abandon
+    )[client]
 
 
 def client_try(client: str, url: str, n: int, *, verify: bool) -> tuple[bool, float, str]:
@@ -303,7 +323,16 @@ def helper_result(cmd: list[str]) -> dict[str, Any] | tuple[bool, float, str]:
 
 
 def run_cells(
-    clients: list[str], vehicle: str, n: int, loss: float, tries: int, *, verify: bool = False
+    clients: list[str],
+    vehicle: str,
+    n: int,
+    loss: float,
+    tries: int,
+    *,
+    verify: bool = False,
+    dup: float = 0.0,
+    reorder: float = 0.0,
+    abandon: bool = False,
 ) -> dict[str, Cell]:
     """Every client's tries, interleaved (and the order alternated per attempt), each on a
     fresh vehicle with the same seed, so that drift in the machine's speed (this VM's
@@ -316,7 +345,7 @@ def run_cells(
         order = clients if attempt % 2 == 0 else clients[::-1]
         for client in order:
             cell = cells[client]
-            with start_vehicle(loss, seed) as v:
+            with start_vehicle(loss, seed, dup, reorder, abandon) as v:
                 ok, seconds, why = client_try(client, v.url, n, verify=verify)
                 held = v.held() if ok else None
             cell.tries += 1
@@ -335,19 +364,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--losses", default="0,0.1,0.3", help="comma-separated loss rates (default 0,0.1,0.3)"
     )
+    parser.add_argument("--no-targets", action="store_true", help="skip the target rows at the end")
     parser.add_argument(
-        "--no-targets", action="store_true", help="skip the issue-5 target rows at the end"
+        "--lossy-only",
+        action="store_true",
+        help="only the issue-12 lossy cells (10%% loss, 5%% duplication, 5%% reordering)",
+    )
+    parser.add_argument(
+        "--lossy-tries", type=int, help="tries per issue-12 lossy cell (default 50, quick 3)"
     )
     parser.add_argument("--serve-mavsdk", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--loss", type=float, default=0.0, help=argparse.SUPPRESS)
     parser.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument("--dup", type=float, default=0.0, help=argparse.SUPPRESS)
+    parser.add_argument("--reorder", type=float, default=0.0, help=argparse.SUPPRESS)
     parser.add_argument("--client", choices=("ours", "mavsdk"), help=argparse.SUPPRESS)
     parser.add_argument("--url", help=argparse.SUPPRESS)
     parser.add_argument("--items", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--verify", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.serve_mavsdk:
-        return serve_mavsdk(args.loss, args.seed)
+        return serve_mavsdk(args.loss, args.seed, args.dup, args.reorder)
     if args.client:  # helper process: one try, result as one JSON line
         items = make_items(args.items)
         if args.client == "mavsdk":
@@ -361,6 +398,9 @@ def main(argv: list[str] | None = None) -> int:
     losses = [float(x) for x in args.losses.split(",") if x.strip()]
     tries = args.tries or (1 if args.quick else 3)
     clients = ["ours", "mavsdk"]
+    lossy_tries = args.lossy_tries or (3 if args.quick else 50)
+    if args.lossy_only:
+        return lossy_targets(lossy_tries)
 
     print(f"items/s (median of completed tries), completed/tries; {tries} tries per cell")
     header = f"{'vehicle':<14}{'items':>6}{'loss':>6}"
@@ -392,6 +432,32 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"  {label}: {cell.done}/{cell.tries} complete, worst {cell.worst()} s"
             f"{f' (limit {limit:.0f} s)' if limit else ''} -> {'MET' if verdict else 'NOT MET'}"
+            + (f"; failures: {sorted(set(cell.failures))}" if cell.failures else ""),
+            flush=True,
+        )
+    return lossy_targets(lossy_tries)
+
+
+def lossy_targets(tries: int) -> int:
+    """Issue 12: 500 items with verification through 10 % loss, 5 % duplication and 5 %
+    reordering in both directions, to MAVSDK's server (behind the relay) and to our fake
+    serving downloads the way MAVSDK's server does (abandoning them)."""
+    print(f"\ntargets (issue 12), 500 items, verified, 10/5/5 % loss/dup/reorder, {tries} tries:")
+    rows = [
+        ("MAVSDK server behind the relay", "mavsdk-server", False),
+        ("our fake, --abandon-download 5", "fake", True),
+    ]
+    for label, vehicle, abandon in rows:
+        cell = run_cell(
+            "ours", vehicle, 500, 0.1, tries, verify=True, dup=0.05, reorder=0.05, abandon=abandon
+        )
+        times = sorted(cell.times)
+        spread = (
+            f"median {statistics.median(times):.2f} s, worst {times[-1]:.2f} s" if times else ""
+        )
+        verdict = "MET" if cell.done == cell.tries else "NOT MET"
+        print(
+            f"  {label}: {cell.done}/{cell.tries} verified; {spread} -> {verdict}"
             + (f"; failures: {sorted(set(cell.failures))}" if cell.failures else ""),
             flush=True,
         )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 from typing import Any
 
 import pytest
@@ -438,3 +440,119 @@ def test_duplicate_modes_that_stay_quiet(mode: str) -> None:
 def test_bad_duplicate_mode_is_refused() -> None:
     with pytest.raises(ValueError, match="duplicates"):
         VehicleConfig(duplicates="sometimes")
+
+
+# ---------------------------------------------------------------------- MAVSDK-like downloads
+
+
+def _mavsdk_like(limit: int = 3) -> Vehicle:
+    v = Vehicle(VehicleConfig(abandon_download=limit, retry_interval_s=0.5))
+    v.load({MissionType.MISSION: [waypoint(i) for i in range(6)]})
+    return v
+
+
+def _request(seq: int) -> Any:
+    return wire(mavlink2.MAVLink_mission_request_int_message(1, 1, seq, 0))
+
+
+def _seqs(out: list[Any]) -> list[int]:
+    return [m.seq for m in out if m.get_type() == "MISSION_ITEM_INT"]
+
+
+def test_abandon_mode_serves_only_inside_a_transfer_and_in_order() -> None:
+    v = _mavsdk_like()
+    assert v.heartbeat().autopilot == mavlink2.MAV_AUTOPILOT_GENERIC
+    assert v.handle(_request(0), 0.0) == []  # no MISSION_REQUEST_LIST yet
+    v.handle(wire(mavlink2.MAVLink_mission_request_list_message(1, 1, 0)), 0.0)
+    assert _seqs(v.handle(_request(0), 0.0)) == [0]
+    assert v.handle(_request(2), 0.0) == []  # ahead of the transfer: ignored
+    assert _seqs(v.handle(_request(1), 0.0)) == [1]
+    # A late request for 0 is answered and moves the transfer back: 2 is ignored now.
+    assert _seqs(v.handle(_request(0), 0.0)) == [0]
+    assert v.handle(_request(2), 0.0) == []
+    assert _seqs(v.handle(_request(1), 0.0)) == [1]
+    assert _seqs(v.handle(_request(2), 0.0)) == [2]
+    assert v.stats["requests_ignored"] == 3
+
+
+def test_abandon_mode_gives_up_after_repeats_and_ignores_the_transfer_until_a_new_list() -> None:
+    v = _mavsdk_like(limit=3)
+    v.handle(wire(mavlink2.MAVLink_mission_request_list_message(1, 1, 0)), 0.0)
+    v.handle(_request(0), 0.0)
+    for _ in range(3):
+        assert _seqs(v.handle(_request(0), 0.0)) == [0]
+    assert v.handle(_request(0), 0.0) == []  # the fourth repeat: abandoned
+    assert v.handle(_request(1), 0.0) == []  # and the transfer is gone
+    assert v.stats["downloads_abandoned"] == 1
+    v.handle(wire(mavlink2.MAVLink_mission_request_list_message(1, 1, 0)), 1.0)
+    assert _seqs(v.handle(_request(0), 1.0)) == [0]
+
+
+def test_abandon_mode_gives_up_after_silence() -> None:
+    v = _mavsdk_like(limit=3)
+    v.handle(wire(mavlink2.MAVLink_mission_request_list_message(1, 1, 0)), 0.0)
+    v.handle(_request(0), 0.0)
+    t = 0.0
+    while (due := v.next_deadline()) is not None:
+        t = due
+        v.tick(t)
+    assert t == pytest.approx(1.5)  # three 0.5 s intervals without a request
+    assert v.stats["downloads_abandoned"] == 1
+    assert v.handle(_request(1), t) == []
+
+
+# ---------------------------------------------------------------------- invalid items
+
+
+def _float_item(seq: int, x: float, y: float, z: float = 30.0, frame: int = 6) -> Any:
+    return wire(
+        mavlink2.MAVLink_mission_item_message(1, 1, seq, frame, 16, 0, 1, 0, 0, 0, 0, x, y, z, 0)
+    )
+
+
+@pytest.mark.parametrize(
+    ("x", "y", "z", "result"),
+    [
+        (math.nan, math.nan, 30.0, mavlink2.MAV_MISSION_INVALID_PARAM5_X),
+        (47.0, math.inf, 30.0, mavlink2.MAV_MISSION_INVALID_PARAM6_Y),
+        (300.0, 8.0, 30.0, mavlink2.MAV_MISSION_INVALID_PARAM5_X),
+        (47.0, -181.0, 30.0, mavlink2.MAV_MISSION_INVALID_PARAM6_Y),
+        (47.0, 8.0, math.nan, mavlink2.MAV_MISSION_INVALID_PARAM7),
+        (1e30, 8.0, 30.0, mavlink2.MAV_MISSION_INVALID_PARAM5_X),
+    ],
+)
+def test_an_item_no_vehicle_can_hold_is_nacked_as_the_autopilots_do(
+    x: float, y: float, z: float, result: int
+) -> None:
+    v = Vehicle(VehicleConfig())
+    v.handle(count(2), 0.0)
+    out = v.handle(_float_item(0, x, y, z), 0.0)
+    assert acks(out) == [result]
+    assert not v.busy and v.stored() == []
+
+
+def test_an_int_item_with_an_impossible_latitude_is_nacked() -> None:
+    v = Vehicle(VehicleConfig(flavour="ardupilot"))
+    v.handle(count(2), 0.0)
+    out = v.handle(item_msg(replace(waypoint(0), x=2_147_483_647)), 0.0)
+    assert acks(out) == [mavlink2.MAV_MISSION_INVALID_PARAM5_X]
+
+
+def test_a_local_frame_float_item_is_scaled_and_checked() -> None:
+    v = Vehicle(VehicleConfig())
+    v.handle(count(1), 0.0)
+    assert acks(v.handle(_float_item(0, math.nan, 0.0, 0.0, frame=1), 0.0)) == [
+        mavlink2.MAV_MISSION_INVALID_PARAM5_X
+    ]
+    v.handle(count(1), 0.0)
+    assert acks(v.handle(_float_item(0, 1.5, -2.0, 3.0, frame=1), 0.0)) == [0]
+    assert (v.stored()[0].x, v.stored()[0].y) == (15000, -20000)
+
+
+def test_set_current_by_command_with_a_nan_item_is_denied() -> None:
+    v = Vehicle(VehicleConfig())
+    cmd = mavlink2.MAVLink_command_long_message(
+        1, 1, mavlink2.MAV_CMD_DO_SET_MISSION_CURRENT, 0, math.nan, 0, 0, 0, 0, 0, 0
+    )
+    out = v.handle(wire(cmd), 0.0)
+    assert [m.result for m in out if m.get_type() == "COMMAND_ACK"] == [mavlink2.MAV_RESULT_DENIED]

@@ -382,6 +382,34 @@ def test_show_prints_names(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
         assert word in out
 
 
+def test_show_prints_long_lists_as_plain_columns_with_every_row(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Beyond RICH_ROWS items ``show`` does not build a rich table (minutes for 65,535
+    items): the same columns, aligned, one line per item."""
+    from mavmission.cli.tables import RICH_ROWS
+
+    n = RICH_ROWS + 5
+    items = tuple(
+        MissionItem(seq=i, frame=6, command=16, x=473977420 + i, y=85455940, z=30.0)
+        for i in range(n)
+    )
+    src = tmp_path / "long.plan"
+    write_mission_file(src, Mission(firmware="px4", items=items))
+    assert main(["show", str(src)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    header = next(i for i, line in enumerate(lines) if line.split()[:2] == ["seq", "command"])
+    rows = lines[header + 1 : header + 1 + n]
+    assert [r.split()[0] for r in rows] == [str(i) for i in range(n)]
+    assert rows[-1].split()[1:5] == [
+        "NAV_WAYPOINT",
+        "GLOBAL_RELATIVE_ALT_INT",
+        "47.3978424",
+        "8.5455940",
+    ]
+    assert len({len(r) for r in rows}) == 1  # aligned
+
+
 def test_missions_without_home_still_get_a_planned_home() -> None:
     px4 = mission_for("demo", "px4", fence=False)
     bare = Mission(firmware="px4", items=px4.items)

@@ -137,6 +137,7 @@ def test_what_the_fast_path_refuses() -> None:
 def _connection(port: int, key: bytes | None = None) -> Connection:
     conn = Connection(f"udpout:127.0.0.1:{port}", signing_key=key)
     conn.target_system, conn.target_component = 1, 1
+    conn.vehicle_component = 1
     return conn
 
 

@@ -5,6 +5,8 @@ One behaviour per test; the transport never appears here.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from mavmission.errors import InputError, MissionRejected, TransferTimeout
@@ -489,3 +491,97 @@ def test_unanswered_resends_widen_into_an_in_order_burst() -> None:
     assert run_until_timeout(op, clock) == [Item(op.items[1]), Item(op.items[2])]
     op.receive(Request(2))
     assert run_until_timeout(op, clock) == [Item(op.items[2])]
+
+
+# --------------------------------------------------------------------------- download restarts
+
+
+def test_download_met_by_silence_mid_transfer_restarts_and_keeps_what_it_has() -> None:
+    """A vehicle that abandoned the transfer ignores its requests: after ``restart_s`` of
+    silence the download asks for the list again, from seq 0 (PX4 and MAVSDK serve a new
+    transfer only from 0), checking what comes again against what it already has."""
+    clock = FakeClock()
+    op = DownloadOp(timing=replace(TIMING, restart_s=2.0), clock=clock)
+    want = items(4)
+    op.start()
+    op.receive(Count(4))
+    op.receive(Item(want[0]))
+    op.receive(Item(want[1]))
+    resent = []
+    while not resent or resent[-1] != RequestList(MissionType.MISSION):
+        resent += run_until_timeout(op, clock)
+    assert set(resent[:-1]) == {Request(2)} and op.restarts == 1
+    assert clock.now - 1000.0 < TIMING.silence_s  # within the silence budget
+    assert op.progress == (2, 4)
+    assert op.receive(Count(4)) == [Request(0)]
+    assert op.receive(Item(want[0])) == [Request(1)]
+    assert op.progress == (2, 4)  # kept: the bar does not go back
+    for k in range(1, 4):
+        op.receive(Item(want[k]))
+    assert op.state is OpState.DONE and op.items == want
+
+
+def test_download_restart_that_finds_a_changed_list_drops_the_old_items() -> None:
+    clock = FakeClock()
+    op = DownloadOp(timing=replace(TIMING, restart_s=1.0), clock=clock)
+    old, new = items(3), [replace(i, x=i.x + 99) for i in items(3)]
+    op.start()
+    op.receive(Count(3))
+    op.receive(Item(old[0]))
+    op.receive(Item(old[1]))
+    while RequestList(MissionType.MISSION) not in run_until_timeout(op, clock):
+        pass
+    op.receive(Count(3))
+    for k in range(3):
+        op.receive(Item(new[k]))
+    assert op.state is OpState.DONE and op.items == new
+
+
+def test_a_different_count_mid_download_starts_over_and_never_splices() -> None:
+    op, _ = download()
+    first, second = items(5), [replace(i, x=i.x + 7) for i in items(3)]
+    op.start()
+    op.receive(Count(5))
+    op.receive(Item(first[0]))
+    op.receive(Item(first[1]))
+    assert op.receive(Count(3)) == [Request(0)]
+    assert op.receive(Item(first[2])) == []  # a late item of the old list: not seq 0
+    for k in range(3):
+        op.receive(Item(second[k]))
+    assert op.state is OpState.DONE and op.items == second
+
+
+def test_a_count_that_keeps_changing_fails_the_download() -> None:
+    op, _ = download()
+    op.start()
+    op.receive(Count(5))
+    for n in range(6, 6 + DownloadOp.MAX_RESTARTS + 1):
+        op.receive(Count(n))
+    assert op.state is OpState.FAILED
+    assert "different item count" in str(op.error)
+
+
+def test_resync_walks_a_vehicle_whose_pointer_went_back() -> None:
+    """MAVSDK's server answers a late request for k with item k and then ignores anything
+    but k+1: an old item arriving mid-download makes the download walk it forward."""
+    op = DownloadOp(timing=TIMING, clock=FakeClock(), resync=True)
+    want = items(8)
+    op.start()
+    op.receive(Count(8))
+    for k in range(6):
+        op.receive(Item(want[k]))
+    assert op.receive(Item(want[2])) == [Request(3)]
+    assert op.receive(Item(want[3])) == [Request(4)]
+    assert op.receive(Item(want[5])) == [Request(6)]  # caught up: ask for what we need
+    assert op.receive(Item(want[6])) == [Request(7)]
+    assert op.walked == 3
+
+
+def test_without_resync_an_old_item_is_ignored() -> None:
+    op, _ = download()
+    want = items(8)
+    op.start()
+    op.receive(Count(8))
+    for k in range(6):
+        op.receive(Item(want[k]))
+    assert op.receive(Item(want[2])) == []

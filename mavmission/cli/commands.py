@@ -336,7 +336,8 @@ def _cmd_upload(args: argparse.Namespace) -> int:
 
 
 def _cmd_download(args: argparse.Namespace) -> int:
-    from mavmission.files.missionfile import file_kind, lost_in, write_mission_file
+    from mavmission.errors import MissionFileError, ProtocolError
+    from mavmission.files.missionfile import file_kind, lost_in, render_checked, write_output
     from mavmission.mavlink.transfers import download_mission
 
     file_kind(args.output)  # an unknown suffix fails before any socket opens
@@ -347,7 +348,14 @@ def _cmd_download(args: argparse.Namespace) -> int:
             mission = download_mission(conn, timing=timing, progress=view)
     finally:
         view.close()
-    write_mission_file(args.output, mission)
+    try:
+        text = render_checked(args.output, mission)
+    except (ValueError, MissionFileError) as exc:
+        raise ProtocolError(
+            f"download: what the vehicle sent cannot be saved as {args.output}: {exc}; "
+            "nothing was written"
+        ) from None
+    write_output(args.output, text)
     for note in (*mission.warnings, *lost_in(args.output, mission)):
         print(f"note: {note}")
     print(
@@ -435,13 +443,25 @@ def _add_fake_autopilot(sub: argparse._SubParsersAction[_Parser]) -> None:
         "(ArduPilot default), ignore (current PX4), ignore and restart the re-request timer "
         "(MAVSDK's mission_raw_server)",
     )
+    hooks.add_argument(
+        "--abandon-download",
+        type=int,
+        metavar="N",
+        help="serve downloads like MAVSDK's mission_raw_server: in order only, abandoned "
+        "after N repeated requests or N re-request intervals of silence, then ignored until "
+        "the next MISSION_REQUEST_LIST",
+    )
     hooks.add_argument("--retry-interval", type=float, metavar="S", help="re-request interval")
     hooks.add_argument("--max-retries", type=int, metavar="N", help="re-requests before giving up")
     p.set_defaults(handler=_cmd_fake_autopilot)
 
 
 def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
+    import logging
     import signal
+
+    # The fake logs a message its vehicle could not handle (and dropped) to stderr.
+    logging.basicConfig(format="fake-autopilot: %(message)s", level=logging.WARNING)
 
     from mavmission.errors import InputError
     from mavmission.mavlink.fake import FakeAutopilot, load_signing_key, parse_fake_url
@@ -457,6 +477,7 @@ def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
         ("--capacity", args.capacity, 0, 65535),
         ("--fence-capacity", args.fence_capacity, 0, 65535),
         ("--rally-capacity", args.rally_capacity, 0, 65535),
+        ("--abandon-download", args.abandon_download, 1, 1000),
     ]
     for flag, value, low, high in checks:
         if value is not None and not low <= value <= high:
@@ -496,6 +517,7 @@ def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
         retry_interval_s=args.retry_interval,
         max_retries=args.max_retries,
         duplicates=args.duplicates,
+        abandon_download=args.abandon_download,
     )
     try:
         where = fake.start(args.url)

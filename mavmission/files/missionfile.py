@@ -26,6 +26,7 @@ __all__ = [
     "file_kind",
     "lost_in",
     "read_mission_file",
+    "render_checked",
     "render_mission",
     "write_mission_file",
     "write_output",
@@ -101,6 +102,27 @@ def render_mission(path: str | os.PathLike[str], mission: Mission) -> str:
     from mavmission.files.wpl import to_wpl
 
     return to_wpl(mission)
+
+
+def render_checked(path: str | os.PathLike[str], mission: Mission) -> str:
+    """:func:`render_mission`, then the text read back with our own reader.
+
+    For lists that come from elsewhere (a vehicle's download): a file mavmission would
+    write but then refuse to read is never written. Raises the reader's
+    :class:`MissionFileError`, or the writer's ``ValueError`` for a value no file holds.
+    """
+    text = render_mission(path, mission)
+    source = f"{os.fspath(path)} (as it would be written)"
+    if file_kind(path) == "plan":
+        from mavmission.files.qgcplan import from_plan
+
+        from_plan(text, source)
+    else:
+        from mavmission.files.wpl import from_wpl
+
+        firmware = mission.firmware if mission.firmware in FIRMWARES else "ardupilot"
+        from_wpl(text, source, firmware=firmware)
+    return text
 
 
 def lost_in(path: str | os.PathLike[str], mission: Mission) -> list[str]:

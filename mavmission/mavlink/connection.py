@@ -151,6 +151,10 @@ class Connection:
         self.signing = signing_key is not None
         self.target_system = 0
         self.target_component = 0
+        #: The component whose HEARTBEAT we locked onto: mission messages count only from
+        #: it. Another component of the same system (a companion computer, a hostile
+        #: peer using compid 191) must not feed items into a download or NACK an upload.
+        self.vehicle_component = 0
         self.autopilot = MAV_AUTOPILOT_INVALID
         self.vehicle_signs = False
         self.statustext: list[str] = []
@@ -395,7 +399,7 @@ class Connection:
         kind = self._fast_kind[msgid]
         key = (sysid, compid, kind)
         self._heard[key] = self._heard.get(key, 0) + 1
-        if sysid != self.target_system:
+        if sysid != self.target_system or compid != self.vehicle_component:
             return None
         if kind == "MISSION_ITEM_INT":
             p1, p2, p3, p4, x, y, z, seq, command, ts, tc, frame, current, cont, mission_type = f
@@ -423,6 +427,8 @@ class Connection:
 
     def _for_us(self, raw: Any) -> bool:
         if raw.get_srcSystem() != self.target_system:
+            return False
+        if raw.get_srcComponent() != self.vehicle_component:
             return False
         ts = getattr(raw, "target_system", 0)
         tc = getattr(raw, "target_component", 0)
@@ -535,6 +541,7 @@ class Connection:
             if target_component is not None and compid != target_component:
                 continue
             self.target_system = sysid
+            self.vehicle_component = compid
             self.target_component = compid if target_component is None else target_component
             self.autopilot = int(raw.autopilot)
             self.vehicle_signs = bool(raw.get_header().incompat_flags & IFLAG_SIGNED)
@@ -645,7 +652,7 @@ class Connection:
         }
         port = self.master.port
         wait_for = self._await_datagram
-        ts, tc = self.target_system, self.target_component
+        ts, tc, vc = self.target_system, self.target_component, self.vehicle_component
         ok_ts, ok_tc = (0, self.source_system), (0, self.source_component)
         mission_type, count, heard = op.mission_type, op.count, self._heard
         shown = (-1, -1)
@@ -672,6 +679,7 @@ class Connection:
                     sysid, compid, msgid, (asked, p_ts, p_tc, p_type) = parsed
                     if (
                         sysid == ts
+                        and compid == vc
                         and p_ts in ok_ts
                         and p_tc in ok_tc
                         and p_type == mission_type

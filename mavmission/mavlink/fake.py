@@ -24,6 +24,7 @@ import contextlib
 import dataclasses
 import ipaddress
 import json
+import logging
 import math
 import os
 import re
@@ -64,6 +65,7 @@ _SIGNING_EPOCH = 1420070400
 _MAX_PEERS = 32
 _STORE_FORMAT = "mavmission-fake-store"
 _ITEM_FIELDS = [f for f in MissionItem.__dataclass_fields__]
+_log = logging.getLogger("mavmission.fake")
 _READY = re.compile(r"listening on (\w+):([\d.]+):(\d+)")
 
 
@@ -214,6 +216,7 @@ class FakeAutopilot:
         statustext_after_upload: str | None = None,
         duplicates: str | None = None,
         home: tuple[float, float, float] | None = None,
+        abandon_download: int | None = None,
     ) -> None:
         self.config = VehicleConfig(
             flavour=flavour,
@@ -230,6 +233,7 @@ class FakeAutopilot:
             unsupported_commands=frozenset(unsupported_commands),
             statustext_after_upload=statustext_after_upload,
             duplicates=duplicates,
+            abandon_download=abandon_download,
         )
         if home is not None:
             self.config = dataclasses.replace(self.config, home=home)
@@ -267,7 +271,10 @@ class FakeAutopilot:
             "bad_data": 0,
             "unsigned_dropped": 0,
             "other_sysid": 0,
+            "handler_errors": 0,
         }
+        #: The last message that made the vehicle raise (dropped; see stats["handler_errors"]).
+        self.last_handler_error = ""
         self.error: BaseException | None = None
 
     # ------------------------------------------------------------------ lifecycle
@@ -452,7 +459,11 @@ class FakeAutopilot:
             self._next_heartbeat = now + self.heartbeat_interval_s
         for msg in self._inbound.due(now):
             with self._cond:
-                out = self._vehicle.handle(msg, now)
+                try:
+                    out = self._vehicle.handle(msg, now)
+                except Exception as exc:  # a bug; one hostile packet must not end the vehicle
+                    out = []
+                    self._handler_error(msg, exc)
                 self._cond.notify_all()
             self._emit(out, now)
         with self._cond:
@@ -461,9 +472,19 @@ class FakeAutopilot:
         for data in self._outbound.due(now):
             self._send(data)
 
+    def _handler_error(self, msg: Any, exc: Exception) -> None:
+        """Count and log an exception from handling one message, then drop the message."""
+        self.stats["handler_errors"] += 1
+        self.last_handler_error = f"{msg.get_type()}: {type(exc).__name__}: {exc}"
+        _log.warning("dropped a message the vehicle could not handle: %s", self.last_handler_error)
+
     def _emit(self, messages: list[Any], now: float) -> None:
         for msg in messages:
-            data = msg.pack(self._mav)
+            try:
+                data = msg.pack(self._mav)
+            except Exception as exc:  # e.g. a value a loaded store holds that cannot be sent
+                self._handler_error(msg, exc)
+                continue
             self._mav.seq = (self._mav.seq + 1) % 256
             self._outbound.submit(data, now)
         for data in self._outbound.due(now):

@@ -175,6 +175,14 @@ class Timing:
     rto_max_s: float = 1.5
     final_ack_s: float = 1.5
     quiet_s: float = 0.6
+    #: A download that meets this much silence mid-transfer starts again with
+    #: MISSION_REQUEST_LIST (MAVSDK's server abandons a download after five unanswered
+    #: 0.5 s timeouts and then ignores its requests; PX4 gives up after its own timeout).
+    restart_s: float = 3.0
+    #: The shortest retransmission timeout of a download in resync mode (see DownloadOp):
+    #: a resend that overtakes a late request makes such a vehicle move its pointer back,
+    #: so resends wait longer than a reordering link holds a packet (tens of ms).
+    resync_rto_min_s: float = 0.05
 
     def __post_init__(self) -> None:
         for name in (
@@ -184,6 +192,8 @@ class Timing:
             "rto_max_s",
             "final_ack_s",
             "quiet_s",
+            "restart_s",
+            "resync_rto_min_s",
         ):
             value = getattr(self, name)
             if not value > 0:
@@ -212,6 +222,8 @@ class _Rto:
         self.backoff = 1
         self.consecutive = 0
         self._recent: deque[float] = deque(maxlen=self.WINDOW)
+        #: Lower bound of the timeout (DownloadOp's resync mode); 0: none.
+        self.floor = 0.0
         #: ``value``, computed once per change: it is read on every loop of the transport.
         self._value: float | None = None
 
@@ -237,7 +249,7 @@ class _Rto:
             base = t.rto_initial_s
         else:
             base = min(self.srtt + 4 * self.rttvar, 3 * min(self._recent) + t.rto_min_s)
-        rto = min(t.rto_max_s, max(t.rto_min_s, base) * self.backoff)
+        rto = min(t.rto_max_s, max(t.rto_min_s, self.floor, base) * self.backoff)
         if self.consecutive % (self.FAST + 1) == self.FAST:
             # Go quiet once in a while: a vehicle that restarts its re-request timer on
             # every item it gets (MAVSDK's server) asks again only when we stop talking.
@@ -708,9 +720,28 @@ class UploadOp(Operation):
 
 
 class DownloadOp(Operation):
-    """Download one list with strictly sequential MISSION_REQUEST_INT (PX4 demands order)."""
+    """Download one list with strictly sequential MISSION_REQUEST_INT (PX4 demands order).
+
+    A vehicle may abandon a download half-way (MAVSDK's server after a few unanswered
+    timeouts or repeated requests, PX4 after its protocol timeout) and then ignore the rest
+    of it. After ``timing.restart_s`` of silence mid-transfer we therefore start again with
+    MISSION_REQUEST_LIST, at most :attr:`MAX_RESTARTS` times, within the silence budget.
+    PX4 and MAVSDK serve a new transfer only from seq 0, so the items are requested again
+    from 0; when the count is unchanged the items already received are kept and every
+    re-received item is checked against them (a difference means the list changed: the old
+    copy is dropped). A MISSION_COUNT with a *different* count in the middle of a download
+    means the vehicle's list changed: the download starts over with the new count, so
+    that two missions are never spliced into one.
+
+    ``resync`` is for vehicles that answer an old request by moving their transfer pointer
+    back (MAVSDK's server: a late, reordered request for k makes it expect k+1 next and
+    ignore anything later). An item older than the one we wait for then tells us where the
+    vehicle's pointer is, and we walk it forward (request k+1, k+2, ...). PX4 must not get
+    this: it aborts a download on a request older than the one before its pointer.
+    """
 
     operation = "download"
+    MAX_RESTARTS = 5
 
     def __init__(
         self,
@@ -718,15 +749,27 @@ class DownloadOp(Operation):
         *,
         timing: Timing | None = None,
         clock: Clock | None = None,
+        resync: bool = False,
     ) -> None:
         super().__init__(mission_type, timing=timing, clock=clock)
         self.count: int | None = None
         self.items: list[MissionItem] = []
         self.opaque_id = 0
+        self.resync = resync
+        self.restarts = 0
+        #: Items of an earlier pass with the same count, checked as they arrive again.
+        self._kept: list[MissionItem] = []
+        #: Waiting for the MISSION_COUNT that answers a restart's MISSION_REQUEST_LIST.
+        self._restarting = False
+        #: resync: where the vehicle's transfer pointer is believed to be, when behind ours.
+        self._behind: int | None = None
+        self.walked = 0
+        if resync:
+            self._rto.floor = self.timing.resync_rto_min_s
 
     @property
     def progress(self) -> tuple[int, int]:
-        return (len(self.items), self.count or 0)
+        return (max(len(self.items), len(self._kept)), self.count or 0)
 
     def start(self) -> list[Message]:
         self._sent(first=True)
@@ -735,17 +778,10 @@ class DownloadOp(Operation):
     def receive(self, msg: Message) -> list[Message]:
         if self.finished:
             return []
-        if isinstance(msg, Count) and self._matches(msg.mission_type) and self.count is None:
-            self.count = msg.count
-            self.opaque_id = msg.opaque_id
-            self._progressed()
-            return self._next()
+        if isinstance(msg, Count) and self._matches(msg.mission_type):
+            return self._on_count(msg)
         if isinstance(msg, Item) and self._matches(msg.item.mission_type):
-            if self.count is not None and msg.item.seq == len(self.items):
-                self.items.append(msg.item)
-                self._progressed()
-                return self._next()
-            return []
+            return self._on_item(msg.item)
         if (
             isinstance(msg, Ack)
             and self._matches(msg.mission_type)
@@ -761,17 +797,81 @@ class DownloadOp(Operation):
             )
         return []
 
+    def _on_count(self, msg: Count) -> list[Message]:
+        if self.count is None:
+            self.count = msg.count
+        elif self._restarting:
+            if msg.count != self.count:
+                self._kept = []
+                self.count = msg.count
+        elif msg.count == self.count:
+            return []  # a duplicate of the count we have
+        else:
+            # The vehicle's list changed under us (another ground station uploaded, or a
+            # hostile peer): never splice two lists; start over with the new count.
+            if self.restarts >= self.MAX_RESTARTS:
+                return self._fail(self._unsettled())
+            self.restarts += 1
+            self._kept = []
+            self.count = msg.count
+            self.items = []
+        if self._restarting:
+            self._restarting = False
+            self._behind = None
+            if len(self.items) > len(self._kept):
+                self._kept = self.items
+            self.items = []
+        self.opaque_id = msg.opaque_id
+        self._progressed()
+        return self._next()
+
+    def _on_item(self, item: MissionItem) -> list[Message]:
+        if self.count is None or self._restarting:
+            return []
+        n = len(self.items)
+        if item.seq == n and n < self.count:
+            if n < len(self._kept) and not item.same_as(self._kept[n]):
+                self._kept = []  # the list changed since the earlier pass
+            self.items.append(item)
+            self._behind = None
+            self._progressed()
+            return self._next()
+        if self.resync and 0 <= item.seq < n and (item.seq < n - 1 or self._behind is not None):
+            # An old item: the vehicle answered a late request and now expects seq + 1.
+            self.walked += 1
+            after = item.seq + 1
+            self._behind = after if after < n else None
+            self._sent(first=False)
+            return [Request(after, self.mission_type)]
+        return []
+
+    def _unsettled(self) -> LinkError:
+        return ProtocolError(
+            f"download of the {type_name(self.mission_type)} list failed: the vehicle "
+            f"announced a different item count {self.restarts + 1} times during the "
+            "download; its list keeps changing, so nothing was saved"
+        )
+
     def _next(self) -> list[Message]:
         assert self.count is not None
-        if len(self.items) >= self.count:
+        n = len(self.items)
+        if n >= self.count:
             self.state = OpState.DONE
+            self._kept = []
             return [Ack(ACCEPTED, self.mission_type, self.opaque_id)]
         self._sent(first=True)
-        return [Request(len(self.items), self.mission_type)]
+        return [Request(n, self.mission_type)]
 
     def _on_timeout(self, now: float) -> list[Message]:
-        if self.count is None:
+        if self.count is None or self._restarting:
             return [RequestList(self.mission_type)]
+        if now - self._last_progress >= self.timing.restart_s and self.restarts < self.MAX_RESTARTS:
+            self.restarts += 1
+            self._restarting = True
+            self._behind = None
+            return [RequestList(self.mission_type)]
+        if self._behind is not None:
+            return [Request(self._behind, self.mission_type)]  # the walk's step was lost
         return [Request(len(self.items), self.mission_type)]
 
     def _on_silence(self, waited: float) -> None:
@@ -779,7 +879,10 @@ class DownloadOp(Operation):
         if self.count is None:
             detail = "the vehicle never answered MISSION_REQUEST_LIST with MISSION_COUNT"
         else:
-            detail = f"received {len(self.items)} of {self.count} items"
+            got = max(len(self.items), len(self._kept))
+            detail = f"received {got} of {self.count} items"
+            if self.restarts:
+                detail += f" (the download was restarted {self.restarts} times)"
         self._fail(
             TransferTimeout(
                 f"download of the {what} list timed out: no progress for {waited:.1f} s; {detail}"

@@ -9,8 +9,20 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
-from mavmission.errors import LinkError, MissionRejected, TransferTimeout, VerificationError
-from mavmission.mavlink.connection import Connection, ProgressCallback, enum_name
+from mavmission.errors import (
+    LinkError,
+    MissionRejected,
+    ProtocolError,
+    TransferTimeout,
+    VerificationError,
+)
+from mavmission.mavlink.connection import (
+    MAV_AUTOPILOT_ARDUPILOTMEGA,
+    MAV_AUTOPILOT_PX4,
+    Connection,
+    ProgressCallback,
+    enum_name,
+)
 from mavmission.mavlink.protocol import (
     ALL_TYPES,
     ClearOp,
@@ -22,6 +34,7 @@ from mavmission.mavlink.protocol import (
     type_name,
 )
 from mavmission.mission.items import Mission, MissionItem, MissionType
+from mavmission.mission.validity import problems_in
 
 __all__ = [
     "ListReport",
@@ -134,7 +147,10 @@ def _download_list(
     progress: ProgressCallback | None,
     phase: str,
 ) -> list[MissionItem]:
-    op = DownloadOp(mission_type, timing=timing)
+    # A vehicle that is neither PX4 nor ArduPilot (MAVSDK's server says GENERIC) gets the
+    # pointer resync of DownloadOp; PX4 would abort on it, ArduPilot serves any seq.
+    resync = conn.autopilot not in (MAV_AUTOPILOT_PX4, MAV_AUTOPILOT_ARDUPILOTMEGA)
+    op = DownloadOp(mission_type, timing=timing, resync=resync)
     conn.run(op, phase=phase, progress=progress)
     return op.items
 
@@ -275,13 +291,20 @@ def download_mission(
             if mission_type == MissionType.MISSION:
                 raise
             got.warnings.append(f"the {name} list could not be downloaded: {exc}")
-    return Mission(
+    mission = Mission(
         firmware=conn.firmware,
         items=got.items.get(MissionType.MISSION, ()),
         fence=got.items.get(MissionType.FENCE, ()),
         rally=got.items.get(MissionType.RALLY, ()),
         warnings=tuple(got.warnings),
     )
+    problems = problems_in(mission)
+    if problems:
+        raise ProtocolError(
+            f"download from {conn.url}: the vehicle sent items that no mission file can hold, "
+            "so nothing was saved:\n  " + "\n  ".join(problems)
+        )
+    return mission
 
 
 def clear_mission(

@@ -29,6 +29,7 @@ __all__ = [
     "DUPLICATE_MODES",
     "FLAVOURS",
     "MISSION_RESULTS",
+    "InvalidItem",
     "Vehicle",
     "VehicleConfig",
     "item_from_message",
@@ -123,12 +124,22 @@ class VehicleConfig:
     unsupported_commands: frozenset[int] = frozenset()
     #: Sent as a STATUSTEXT right after an accepted upload (PX4 feasibility-check style).
     statustext_after_upload: str | None = None
+    #: Test hook: serve downloads the way MAVSDK's mission_raw_server does. Items are
+    #: served only inside a transfer opened by MISSION_REQUEST_LIST, in order: a request
+    #: for an item already sent is answered and moves the transfer back to just after it,
+    #: one further ahead is ignored. After this many repeated requests in a row, or this
+    #: many re-request intervals without a request, the transfer is abandoned, and its
+    #: requests are ignored until the next MISSION_REQUEST_LIST. The heartbeat then says
+    #: MAV_AUTOPILOT_GENERIC, as MAVSDK's server does.
+    abandon_download: int | None = None
 
     def __post_init__(self) -> None:
         if self.flavour not in FLAVOURS:
             raise ValueError(f"flavour must be one of {FLAVOURS}, got {self.flavour!r}")
         if not 1 <= self.sysid <= 255:
             raise ValueError(f"sysid must be 1..255, got {self.sysid}")
+        if self.abandon_download is not None and self.abandon_download < 1:
+            raise ValueError(f"abandon_download must be >= 1, got {self.abandon_download}")
         if self.duplicates is not None and self.duplicates not in DUPLICATE_MODES:
             raise ValueError(
                 f"duplicates must be one of {DUPLICATE_MODES}, got {self.duplicates!r}"
@@ -181,15 +192,65 @@ class _Upload:
     srtt: float = 0.0
 
 
+@dataclass
+class _Download:
+    """A download transfer in the MAVSDK-like mode (``abandon_download``)."""
+
+    partner: Partner
+    mission_type: int
+    last_at: float
+    next: int = 0
+    repeats: int = 0
+    timeouts: int = 0
+
+
+class InvalidItem(ValueError):
+    """An incoming item the vehicle refuses, with the MAV_MISSION_RESULT that says why."""
+
+    def __init__(self, result: int, text: str) -> None:
+        super().__init__(text)
+        self.result = result
+
+
+_INT32 = 2**31 - 1
+
+
+def _scaled(value: float, scale: float, result: int, seq: int, name: str) -> int:
+    """A float MISSION_ITEM coordinate as its integer wire form, or InvalidItem."""
+    if not math.isfinite(value) or abs(value * scale) > _INT32:
+        raise InvalidItem(result, f"Item {seq}: {name} {value!r} invalid")
+    return round(value * scale)
+
+
 def item_from_message(msg: Message) -> MissionItem:
-    """MissionItem from MISSION_ITEM_INT, or from the deprecated float MISSION_ITEM."""
-    x, y = msg.x, msg.y
+    """MissionItem from MISSION_ITEM_INT, or from the deprecated float MISSION_ITEM.
+
+    Raises :class:`InvalidItem` for coordinates the vehicle cannot hold: a float x/y that
+    is not finite or does not fit the integer form, a latitude beyond ±90° or a longitude
+    beyond ±180° in a global frame, and a non-finite altitude there (PX4 and ArduPilot
+    answer such items with MAV_MISSION_INVALID_PARAM5_X / PARAM6_Y / PARAM7).
+    """
+    x, y, seq, frame = msg.x, msg.y, msg.seq, msg.frame
     if msg.get_type() == "MISSION_ITEM":
-        scale = 1e7 if msg.frame in _GLOBAL_FRAMES else 1e4 if msg.frame in _LOCAL_FRAMES else 1
-        x, y = round(x * scale), round(y * scale)
+        scale = 1e7 if frame in _GLOBAL_FRAMES else 1e4 if frame in _LOCAL_FRAMES else 1
+        x = _scaled(x, scale, mavlink2.MAV_MISSION_INVALID_PARAM5_X, seq, "x")
+        y = _scaled(y, scale, mavlink2.MAV_MISSION_INVALID_PARAM6_Y, seq, "y")
+    if frame in _GLOBAL_FRAMES:
+        if abs(x) > 900_000_000:
+            raise InvalidItem(
+                mavlink2.MAV_MISSION_INVALID_PARAM5_X, f"Item {seq}: latitude {x / 1e7} invalid"
+            )
+        if abs(y) > 1_800_000_000:
+            raise InvalidItem(
+                mavlink2.MAV_MISSION_INVALID_PARAM6_Y, f"Item {seq}: longitude {y / 1e7} invalid"
+            )
+        if not math.isfinite(msg.z):
+            raise InvalidItem(
+                mavlink2.MAV_MISSION_INVALID_PARAM7, f"Item {seq}: altitude {msg.z} invalid"
+            )
     return MissionItem(
-        seq=msg.seq,
-        frame=msg.frame,
+        seq=seq,
+        frame=frame,
         command=msg.command,
         current=msg.current,
         autocontinue=msg.autocontinue,
@@ -211,6 +272,7 @@ class Vehicle:
         self.config = config or VehicleConfig()
         self._lists: dict[int, list[MissionItem]] = {t: [] for t in MissionType}
         self._upload: _Upload | None = None
+        self._download: _Download | None = None
         #: (partner, type, count) of the last accepted upload, to re-ACK a repeated last item.
         self._last_done: tuple[Partner, int, int] | None = None
         self.current_seq = 0
@@ -224,6 +286,8 @@ class Vehicle:
             "items_sent": 0,
             "rerequests": 0,
             "ignored_other_target": 0,
+            "downloads_abandoned": 0,
+            "requests_ignored": 0,
         }
 
     # ------------------------------------------------------------------ state queries
@@ -291,6 +355,8 @@ class Vehicle:
         autopilot = (
             mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA
             if self.is_ardupilot
+            else mavlink2.MAV_AUTOPILOT_GENERIC
+            if self.config.abandon_download is not None
             else mavlink2.MAV_AUTOPILOT_PX4
         )
         return mavlink2.MAVLink_heartbeat_message(
@@ -391,7 +457,10 @@ class Vehicle:
         return [self._request(up, now)]
 
     def _on_item(self, msg: Message, partner: Partner, now: float) -> list[Message]:
-        item = item_from_message(msg)
+        try:
+            item = item_from_message(msg)
+        except InvalidItem as exc:
+            return self._invalid_item(msg, partner, exc)
         up = self._upload
         if up is None:
             done = self._last_done
@@ -433,6 +502,16 @@ class Vehicle:
         if up.expected >= up.count or (self.config.early_ack and up.expected >= up.count // 2):
             return self._finish(up, [])
         return [self._request(up, now)]
+
+    def _invalid_item(self, msg: Message, partner: Partner, exc: InvalidItem) -> list[Message]:
+        """An item with coordinates no vehicle can hold: NACKed, never stored. Inside our
+        upload, at the expected seq, it ends the upload as PX4 and ArduPilot do."""
+        up, mtype = self._upload, getattr(msg, "mission_type", 0)
+        if up is not None and up.partner == partner and msg.seq == up.expected:
+            return self._fail(up, exc.result, str(exc))
+        if up is not None and up.partner != partner:
+            return [self._ack(partner, mavlink2.MAV_MISSION_DENIED, mtype)]
+        return [self._ack(partner, exc.result, mtype), self._text(str(exc))]
 
     def _out_of_sequence(
         self, up: _Upload, item: MissionItem, partner: Partner, now: float
@@ -498,7 +577,29 @@ class Vehicle:
         if self._upload is not None:
             return [self._ack(partner, mavlink2.MAV_MISSION_DENIED, mtype)]
         count = self._count(mtype)
+        if self.config.abandon_download is not None:
+            self._download = _Download(partner, mtype, last_at=now)
         return [mavlink2.MAVLink_mission_count_message(partner[0], partner[1], count, mtype)]
+
+    def _in_transfer(self, partner: Partner, mtype: int, seq: int, now: float) -> bool:
+        """MAVSDK-like downloads: whether this request is served (see ``abandon_download``)."""
+        limit = self.config.abandon_download
+        d = self._download
+        if limit is None:
+            return True
+        if d is None or d.partner != partner or d.mission_type != mtype or seq > d.next:
+            self.stats["requests_ignored"] += 1
+            return False
+        if seq < d.next:
+            if d.repeats >= limit:
+                self._download = None
+                self.stats["downloads_abandoned"] += 1
+                return False
+            d.repeats += 1
+        else:
+            d.repeats = 0
+        d.next, d.last_at, d.timeouts = seq + 1, now, 0
+        return True
 
     def _on_request(self, msg: Message, partner: Partner, now: float) -> list[Message]:
         mtype, seq = msg.mission_type, msg.seq
@@ -512,6 +613,8 @@ class Vehicle:
                 self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
                 self._text(f"Requested item {seq} of {count}"),
             ]
+        if not self._in_transfer(partner, mtype, seq, now):
+            return []
         item = self._download_item(mtype, seq)
         self.stats["items_sent"] += 1
         if msg.get_type() == "MISSION_REQUEST":
@@ -563,6 +666,9 @@ class Vehicle:
         return out
 
     def _on_ack(self, msg: Message, partner: Partner, now: float) -> list[Message]:
+        d = self._download
+        if d is not None and d.partner == partner and d.mission_type == msg.mission_type:
+            self._download = None  # the download is over
         up = self._upload
         if up is not None and up.partner == partner and msg.type != mavlink2.MAV_MISSION_ACCEPTED:
             # The ground station cancelled (e.g. OPERATION_CANCELLED): go idle.
@@ -599,7 +705,11 @@ class Vehicle:
 
     def _on_command_long(self, msg: Message, partner: Partner, now: float) -> list[Message]:
         if msg.command == mavlink2.MAV_CMD_DO_SET_MISSION_CURRENT:
-            ok, out = self._set_current(round(msg.param1))
+            seq = msg.param1
+            if math.isfinite(seq):
+                ok, out = self._set_current(round(seq))
+            else:
+                ok, out = False, [self._text(f"Set current: {seq!r} is not an item number")]
             result = mavlink2.MAV_RESULT_ACCEPTED if ok else mavlink2.MAV_RESULT_DENIED
         else:
             out, result = [], mavlink2.MAV_RESULT_UNSUPPORTED
@@ -612,12 +722,23 @@ class Vehicle:
 
     def next_deadline(self) -> float | None:
         """When :meth:`tick` next has something to do (None: nothing pending)."""
-        if self._upload is None or self.silent:
+        if self.silent:
             return None
-        return self._upload.next_retry
+        d = self._download
+        due = None if d is None else d.last_at + self.config.interval_s
+        if self._upload is None:
+            return due
+        return self._upload.next_retry if due is None else min(due, self._upload.next_retry)
 
     def tick(self, now: float) -> list[Message]:
         """Re-request after silence; give up after ``max_retries`` unanswered re-requests."""
+        d, limit = self._download, self.config.abandon_download
+        if d is not None and limit is not None and now >= d.last_at + self.config.interval_s:
+            d.timeouts += 1
+            d.last_at = now
+            if d.timeouts >= limit:
+                self._download = None
+                self.stats["downloads_abandoned"] += 1
         up = self._upload
         if up is None or self.silent or now < up.next_retry:
             return []
