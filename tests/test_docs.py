@@ -31,6 +31,9 @@ def test_every_command_is_documented() -> None:
         "download",
         "clear",
         "fake-autopilot",
+        "batch",
+        "check",
+        "reroute",
     ):
         assert f"## `mavmission {name}`" in doc
 

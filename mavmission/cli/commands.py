@@ -7,6 +7,7 @@ Exit codes: 0 success; 1 internal error; 2 bad input (map, file, option); 3 no p
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -44,19 +45,42 @@ def err(message: str) -> None:
 def _add_validate(sub: argparse._SubParsersAction[_Parser]) -> None:
     p = sub.add_parser(
         "validate",
-        help="check obstacle maps and print a one-line summary of each",
-        description="Validate obstacle maps (YAML v1). Exit 0 when all are valid, 2 otherwise.",
+        help="check obstacle maps and obstacle files and print a one-line summary of each",
+        description=(
+            "Validate obstacle maps (YAML v1) and obstacle files (GeoJSON .geojson/.json, KML "
+            ".kml, QGroundControl .plan geofences; a file on its own is read around its first "
+            "vertex). Exit 0 when all are valid, 2 otherwise. Notes (holes filled, features "
+            "skipped) go to stderr."
+        ),
     )
-    p.add_argument("maps", nargs="+", metavar="MAP.yaml", help="map files to check")
+    p.add_argument(
+        "maps", nargs="+", metavar="FILE", help="map files (.yaml) or obstacle files to check"
+    )
+    p.add_argument(
+        "--corridor-radius",
+        type=_pos_float,
+        default=None,
+        metavar="M",
+        help="half-width of lines (power lines, fences) that carry no radius of their own",
+    )
     p.set_defaults(handler=_cmd_validate)
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    import os
+
+    from mavmission.world.imports import IMPORT_SUFFIXES, load_obstacles
     from mavmission.world.mapfile import load_map
 
     status = EXIT_OK
     for path in args.maps:
         try:
+            if os.path.splitext(path)[1].lower() in IMPORT_SUFFIXES:
+                layer = load_obstacles(path, corridor_radius=args.corridor_radius)
+                notes = [f"{path}: {n}" for n in layer.notes]
+                print(f"{path}: ok: {layer.summary()}" + _noted(notes))
+                _print_notes(notes)
+                continue
             spec = load_map(path)
         except MavmissionError as exc:
             err(str(exc))
@@ -68,12 +92,27 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             parts.append((len(spec.corridors), "corridors"))
             kinds = " (" + ", ".join(f"{n} {what}" for n, what in parts if n) + ")"
         total = len(spec.obstacles) + len(spec.polygons) + len(spec.corridors)
+        from mavmission.planning.problem import dropped_note
+
+        dropped = dropped_note(spec)
         print(
             f"{path}: ok: {spec.dim}D, {total} obstacles{kinds}, "
             f"start-goal distance {spec.start_goal_distance():.1f} m, "
             f"firmware {spec.vehicle.firmware}"
+            + (f"; {dropped}" if dropped else "")
+            + _noted(spec.notes)
         )
+        _print_notes(spec.notes)
     return status
+
+
+def _noted(notes: Sequence[str]) -> str:
+    return f"; {len(notes)} note{'s' if len(notes) != 1 else ''}" if notes else ""
+
+
+def _print_notes(notes: Sequence[str]) -> None:
+    for note in notes:
+        sys.stderr.write(f"mavmission: note: {note}\n")
 
 
 # --------------------------------------------------------------------------- planner
@@ -94,6 +133,22 @@ def _pos_float(text: str) -> float:
     if value <= 0:
         raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
     return value
+
+
+def _lat_lon(text: str) -> tuple[float, ...]:
+    """``LAT,LON`` or ``LAT,LON,ALT`` (degrees, metres AMSL)."""
+    parts = text.split(",")
+    try:
+        values = tuple(float(v) for v in parts)
+    except ValueError:
+        values = ()
+    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected LAT,LON in degrees, got {text!r}")
+    if not -90 <= values[0] <= 90 or not -180 <= values[1] <= 180:
+        raise argparse.ArgumentTypeError(
+            f"expected a latitude in [-90, 90] and a longitude in [-180, 180], got {text!r}"
+        )
+    return values
 
 
 # --------------------------------------------------------------------------- mission files
@@ -301,11 +356,12 @@ class _ProgressView:
 
 
 def _cmd_upload(args: argparse.Namespace) -> int:
-    from mavmission.files.missionfile import read_mission_file
+    from mavmission.files.missionfile import check_flyable, read_mission_file
     from mavmission.mavlink.protocol import type_name
     from mavmission.mavlink.transfers import upload_mission
 
     mission = read_mission_file(args.file)  # bad files fail before any socket opens
+    check_flyable(args.file, mission)
     key, timing = _link_setup(args)
     view = _ProgressView()
     try:
@@ -340,7 +396,7 @@ def _cmd_download(args: argparse.Namespace) -> int:
     from mavmission.files.missionfile import file_kind, lost_in, render_checked, write_output
     from mavmission.mavlink.transfers import download_mission
 
-    file_kind(args.output)  # an unknown suffix fails before any socket opens
+    file_kind(args.output, writing=True)  # an unknown suffix fails before any socket opens
     key, timing = _link_setup(args)
     view = _ProgressView()
     try:
@@ -550,7 +606,40 @@ def _add_plan(sub: argparse._SubParsersAction[_Parser]) -> None:
             "Exit 0 on success, 2 on bad input, 3 when there is no path, 4 on link failure."
         ),
     )
-    p.add_argument("map", metavar="MAP.yaml", help="obstacle map")
+    p.add_argument(
+        "map",
+        metavar="MAP.yaml",
+        nargs="?",
+        help="obstacle map (leave it out and give --start, --goal and --altitude instead)",
+    )
+    p.add_argument(
+        "--obstacles",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="add the obstacles (and inclusion zones) of a GeoJSON, KML or QGroundControl "
+        ".plan file; repeatable",
+    )
+    p.add_argument(
+        "--corridor-radius",
+        type=_pos_float,
+        default=None,
+        metavar="M",
+        help="half-width of imported lines that carry no radius of their own",
+    )
+    p.add_argument(
+        "--start",
+        type=_lat_lon,
+        metavar="LAT,LON",
+        help="without a map: the start, also the origin (LAT,LON,ALT gives its altitude AMSL)",
+    )
+    p.add_argument("--goal", type=_lat_lon, metavar="LAT,LON", help="without a map: the goal")
+    p.add_argument(
+        "--altitude",
+        type=_pos_float,
+        metavar="M",
+        help="without a map: flight altitude above the start, metres",
+    )
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument(
         "--algorithm", choices=("optimal", "seed"), default=None, help="override the map's"
@@ -571,6 +660,13 @@ def _add_plan(sub: argparse._SubParsersAction[_Parser]) -> None:
         default=True,
         help="geofence from the obstacles and bounds (default: on); with --no-fence a fence "
         "already on the vehicle stays: `mavmission clear URL` removes it",
+    )
+    p.add_argument(
+        "--fence-simplify",
+        action="store_true",
+        help="merge overlapping polygon fences and cut their vertices to fit the vehicle's "
+        "fence storage; every simplified zone still covers its obstacles and stays inside "
+        "their inflated outline",
     )
     p.add_argument(
         "--altitude-frame",
@@ -601,6 +697,7 @@ def _job_options(args: argparse.Namespace) -> Any:
         turn_cost=args.turn_cost,
         time_limit=args.time_limit,
         fence=args.fence,
+        fence_simplify=args.fence_simplify,
         altitude_frame=args.altitude_frame,
         plan_file=args.output,
         wpl_file=args.wpl,
@@ -621,10 +718,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     from mavmission.errors import NoPathError
     from mavmission.pipeline import run_job
-    from mavmission.world.mapfile import load_map
 
     options = _job_options(args)
-    spec = load_map(args.map)
+    spec = _plan_map(args)
     view = _ProgressView()
     try:
         report = run_job(spec, options, progress=view)
@@ -638,10 +734,42 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report.to_json(), allow_nan=False))
     else:
-        _print_job(args.map, report, dry_run=args.dry_run and args.upload is not None)
+        _print_job(spec.source, report, dry_run=args.dry_run and args.upload is not None)
+    _print_notes(spec.notes)
     for note in (*report.mission.warnings, *report.warnings):
         sys.stderr.write(f"mavmission: warning: {note}\n")
     return EXIT_OK
+
+
+def _plan_map(args: argparse.Namespace) -> Any:
+    """The map to plan: MAP.yaml, or one made from --start/--goal/--altitude; plus every
+    --obstacles file."""
+    from mavmission.errors import InputError
+    from mavmission.world.imports import bare_map, load_obstacles, with_layers
+    from mavmission.world.mapfile import load_map
+
+    points = {"--start": args.start, "--goal": args.goal, "--altitude": args.altitude}
+    if args.map is not None:
+        given = [k for k, v in points.items() if v is not None]
+        if given:
+            raise InputError(
+                f"{' and '.join(given)}: only without a map file (the map gives start, goal "
+                f"and altitude); drop {args.map} or {' and '.join(given)}"
+            )
+        spec = load_map(args.map)
+    else:
+        missing = [k for k, v in points.items() if v is None]
+        if missing:
+            raise InputError(
+                f"plan needs a map file, or --start, --goal and --altitude "
+                f"(missing {', '.join(missing)})"
+            )
+        spec = bare_map(args.start, args.goal, args.altitude)
+    layers = [
+        load_obstacles(path, spec.origin, corridor_radius=args.corridor_radius)
+        for path in args.obstacles
+    ]
+    return with_layers(spec, layers)
 
 
 def _print_job(source: str, report: Any, *, dry_run: bool) -> None:
@@ -683,6 +811,184 @@ def _print_job(source: str, report: Any, *, dry_run: bool) -> None:
             print(f"  vehicle: {text}")
     elif dry_run:
         print("  upload: skipped (--dry-run)")
+
+
+# --------------------------------------------------------------------------- batch
+
+
+def _add_batch(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "batch",
+        help="plan many maps on a Dask cluster (local cores or a real cluster)",
+        description=(
+            "Run the main job (as `plan`, without upload) on every map given or found "
+            "(*.yaml, *.yml) in a folder, on Dask: a LocalCluster of one process per core, or "
+            "the cluster at --scheduler. Writes OUTDIR/<map name>/ (mission files and "
+            "result.json, the `plan --json` object) and OUTDIR/summary.csv and summary.json. "
+            "Exit 0 when every map got a mission, 2 if any map was bad input, else 3 if any "
+            "had no path, else 1 if a map failed (its worker died twice); 4 when the "
+            "scheduler cannot be reached or goes away. "
+            "Needs `pip install 'mavmission[batch]'`."
+        ),
+    )
+    p.add_argument("maps", nargs="+", metavar="MAP_OR_DIR", help="map files or folders of maps")
+    p.add_argument("-o", "--out-dir", required=True, metavar="OUTDIR", help="where to write")
+    p.add_argument(
+        "--workers", type=int, default=None, metavar="N", help="local workers (default: cores)"
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="use the Dask cluster whose scheduler is at ADDRESS (tcp://HOST:PORT) instead "
+        "of a local one",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip maps whose result.json exists for the same map text and options",
+    )
+    p.add_argument("--json", action="store_true", help="print summary.json instead of a table")
+    p.add_argument(
+        "--algorithm", choices=("optimal", "seed"), default=None, help="override the maps'"
+    )
+    p.add_argument(
+        "--turn-cost", type=_nonneg_float, default=None, metavar="X", help="cost of one turn"
+    )
+    p.add_argument(
+        "--time-limit",
+        type=_pos_float,
+        default=None,
+        metavar="S",
+        help="planner budget per map in seconds (default: each map's planner.time_limit)",
+    )
+    p.add_argument(
+        "--map-timeout",
+        type=_pos_float,
+        default=300.0,
+        metavar="S",
+        help="give up on a map still running S seconds after it started and restart its "
+        "worker (default 300; the planner normally stops itself at its time limit)",
+    )
+    p.add_argument(
+        "--files",
+        default="plan",
+        metavar="LIST",
+        help="mission files per map, comma-separated from plan, wpl, geojson (default: plan)",
+    )
+    p.add_argument("--plot", action="store_true", help="also draw each plan to plan.png")
+    p.add_argument(
+        "--fence",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="geofence from the obstacles and bounds (default: on)",
+    )
+    p.add_argument(
+        "--altitude-frame",
+        choices=("relative", "amsl"),
+        default=None,
+        help="altitude reference of the items (default: each map's)",
+    )
+    p.set_defaults(handler=_cmd_batch)
+
+
+class _BatchView:
+    """Batch progress: a rich bar (done / failed / running, ETA) on a TTY, else tenths."""
+
+    def __init__(self) -> None:
+        self._bar: Any = None
+        self._task: Any = None
+        self._last_tenth = -1
+        if sys.stderr.isatty():
+            from rich.console import Console
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
+
+            self._bar = Progress(
+                TextColumn("batch"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.fields[counts]}"),
+                TimeElapsedColumn(),
+                TextColumn("ETA"),
+                TimeRemainingColumn(),
+                console=Console(stderr=True),
+            )
+            self._bar.start()
+            self._task = self._bar.add_task("batch", total=None, counts="")
+
+    def __call__(self, progress: Any) -> None:
+        counts = f"failed {progress.failed}, running {progress.running}"
+        total = max(progress.total, 1)
+        if self._bar is not None:
+            self._bar.update(self._task, completed=progress.done, total=total, counts=counts)
+            return
+        tenth = (10 * progress.done) // total
+        if tenth != self._last_tenth and progress.done:
+            self._last_tenth = tenth
+            sys.stderr.write(
+                f"mavmission: batch: {progress.done}/{progress.total} done, {counts}\n"
+            )
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    import json
+
+    from mavmission.batch.engine import BatchOptions
+    from mavmission.batch.job import run_batch
+
+    options = BatchOptions(
+        algorithm=args.algorithm,
+        turn_cost=args.turn_cost,
+        time_limit=args.time_limit,
+        fence=args.fence,
+        altitude_frame=args.altitude_frame,
+        files=tuple(f.strip() for f in args.files.split(",") if f.strip()),
+        plot=args.plot,
+    )
+    view = _BatchView()
+    try:
+        report = run_batch(
+            args.maps,
+            args.out_dir,
+            options,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            resume=args.resume,
+            map_timeout=args.map_timeout,
+            on_progress=view,
+        )
+    finally:
+        view.close()
+    if args.json:
+        print(json.dumps(report.summary, allow_nan=False))
+    else:
+        _print_batch(report.summary, report.rows, report.written)
+    return report.exit_code
+
+
+def _print_batch(doc: dict[str, Any], rows: list[Any], written: list[str]) -> None:
+    from mavmission.cli.tables import print_batch
+
+    print_batch(rows)
+    c = doc["counts"]
+    resumed = f", {doc['resumed']} resumed" if doc["resumed"] else ""
+    print(
+        f"batch: {doc['maps']} maps: {c['ok']} ok, {c['timeout']} timeout, "
+        f"{c['no_path']} no path, {c['bad_input']} bad input, {c['failed']} failed{resumed}; "
+        f"{doc['wall_s']:.1f} s on {doc['workers']} workers ({doc['cluster']})"
+    )
+    print(f"wrote: {', '.join(written)}")
 
 
 def _add_demo(sub: argparse._SubParsersAction[_Parser]) -> None:
@@ -768,6 +1074,255 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------------------- routes
+
+
+def _add_route_inputs(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mission", metavar="MISSION", help="mission file (.plan, .waypoints)")
+    p.add_argument(
+        "--obstacles",
+        required=True,
+        nargs="+",
+        action="extend",
+        metavar="FILE",
+        help="obstacle map (.yaml: its obstacles, origin and clearance = vehicle radius + "
+        "safety margin) and/or obstacle files (GeoJSON, KML, QGroundControl .plan geofence; "
+        "without a map, around the mission's home with clearance 0)",
+    )
+    p.add_argument(
+        "--corridor-radius",
+        type=_pos_float,
+        default=None,
+        metavar="M",
+        help="half-width of lines (power lines, fences) that carry no radius of their own",
+    )
+    p.add_argument(
+        "--margin",
+        type=_nonneg_float,
+        default=None,
+        metavar="M",
+        help="clearance in metres every leg keeps from every obstacle (default: the map's "
+        "vehicle radius + safety margin; 0 without a map)",
+    )
+    p.add_argument(
+        "--firmware",
+        choices=("px4", "ardupilot"),
+        help="how to read the file (default: the .plan's firmwareType; ardupilot for WPL)",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+
+
+def _add_check(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "check",
+        help="check every leg of an existing mission against obstacles",
+        description=(
+            "Read a .plan or .waypoints mission and check every leg between consecutive "
+            "position items (takeoff, waypoints, loiters, land, spline waypoints, and RTL's "
+            "line home) against the obstacles' footprints at the leg's altitude, with the "
+            "independent checker. Also reports waypoints inside an obstacle and loiter "
+            "circles that cut one. Items without a position and the legs a DO_JUMP implies "
+            "are skipped. Exit 0 when everything is clear, 3 when anything crosses, 2 on bad "
+            "input."
+        ),
+    )
+    _add_route_inputs(p)
+    p.set_defaults(handler=_cmd_check)
+
+
+def _route_inputs(args: argparse.Namespace) -> tuple[Any, Any]:
+    from mavmission.files.missionfile import read_mission_file
+    from mavmission.routes.obstacles import read_obstacles
+
+    mission = read_mission_file(args.mission, firmware=args.firmware)
+    world = read_obstacles(
+        args.obstacles, mission, margin=args.margin, corridor_radius=args.corridor_radius
+    )
+    return mission, world
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    import json
+
+    from rich.console import Console
+
+    from mavmission.cli.tables import check_table
+    from mavmission.routes.check import check_mission
+
+    mission, world = _route_inputs(args)
+    check = check_mission(mission, world)
+    status = EXIT_OK if check.ok else EXIT_NO_PATH
+    if args.json:
+        out = check.to_json()
+        out["mission"] = args.mission
+        print(json.dumps(out, allow_nan=False))
+        return status
+    console = Console() if sys.stdout.isatty() else Console(width=160)
+    verdict = (
+        "all clear"
+        if check.ok
+        else f"{len(check.crossing)} leg(s) cross, {len(check.findings)} other finding(s)"
+    )
+    console.print(
+        f"{args.mission}: {len(check.legs)} legs checked against "
+        f"{check.to_json()['obstacle_count']} obstacles from {', '.join(world.sources)} "
+        f"(clearance {world.clearance:g} m): {verdict}",
+        highlight=False,
+        soft_wrap=True,
+    )
+    console.print(check_table(check))
+    for finding in check.findings:
+        console.print(f"  {finding.message}", highlight=False, soft_wrap=True)
+    for note in check.notes:
+        sys.stderr.write(f"mavmission: note: {note}\n")
+    if not check.ok:
+        console.print(
+            f"  reroute it: mavmission reroute {args.mission} --obstacles "
+            f"{' '.join(world.sources)} -o OUT",
+            highlight=False,
+            soft_wrap=True,
+        )
+    return status
+
+
+def _add_reroute(sub: argparse._SubParsersAction[_Parser]) -> None:
+    p = sub.add_parser(
+        "reroute",
+        help="insert detour waypoints where an existing mission's legs cross obstacles",
+        description=(
+            "Keep every item of MISSION, in order, and where a leg crosses an obstacle insert "
+            "the cheapest detour waypoints (altitudes interpolated along the leg in its "
+            "altitude frame, the destination's acceptance radius); DO_JUMP targets are "
+            "renumbered, home, fence and rally points kept. The result passes `mavmission "
+            "check` and is written atomically to OUT. A waypoint inside an obstacle, or a "
+            "leg that cannot be rerouted, is exit 3 naming the item's seq, and nothing is "
+            "written."
+        ),
+    )
+    _add_route_inputs(p)
+    p.add_argument("-o", "--output", required=True, metavar="OUT", help=".plan or .waypoints")
+    p.add_argument(
+        "--fence",
+        action="store_true",
+        help="add the obstacles to the geofence (exclusion circles; not those the mission "
+        "flies over)",
+    )
+    p.add_argument(
+        "--algorithm", choices=("optimal", "seed"), default=None, help="override the map's"
+    )
+    p.add_argument(
+        "--turn-cost", type=_nonneg_float, default=None, metavar="X", help="cost of one turn"
+    )
+    p.add_argument(
+        "--time-limit", type=_pos_float, default=None, metavar="S", help="budget per leg, s"
+    )
+    p.add_argument(
+        "--plot", metavar="FILE", help="draw the mission before (dashed) and after (.png/.svg)"
+    )
+    p.add_argument("--upload", metavar="URL", help="upload the rerouted mission and verify it")
+    p.add_argument("--no-verify", action="store_true", help="skip the read-back check")
+    _add_link_options(p)
+    p.set_defaults(handler=_cmd_reroute)
+
+
+def _cmd_reroute(args: argparse.Namespace) -> int:
+    import json
+
+    from rich.console import Console
+
+    from mavmission.cli.tables import reroute_table
+    from mavmission.errors import InputError, NoPathError
+    from mavmission.files.missionfile import file_kind, lost_in, render_mission, write_output
+    from mavmission.pipeline import check_writable
+    from mavmission.routes.reroute import reroute_mission
+
+    file_kind(args.output)
+    check_writable(args.output)
+    if args.plot is not None:
+        if not str(args.plot).lower().endswith((".png", ".svg")):
+            raise InputError(f"--plot {args.plot}: expected a file name ending in .png or .svg")
+        check_writable(args.plot)
+    key = timing = None
+    if args.upload is not None:
+        key, timing = _link_setup(argparse.Namespace(**{**vars(args), "url": args.upload}))
+    mission, world = _route_inputs(args)
+    try:
+        result = reroute_mission(
+            mission,
+            world,
+            algorithm=args.algorithm or world.spec.planner.algorithm,
+            fence=args.fence,
+            turn_cost=args.turn_cost,
+            time_limit=args.time_limit,
+        )
+    except NoPathError as exc:
+        if args.json:
+            print(json.dumps({"error": "no_path", "reason": exc.reason}))
+            return EXIT_NO_PATH
+        raise
+    text = render_mission(args.output, result.mission)
+    if args.plot is not None:
+        from mavmission.routes.picture import plot_reroute
+
+        plot_reroute(result, args.plot)
+    write_output(args.output, text)
+    upload = None
+    if args.upload is not None:
+        upload = _upload_rerouted(args, result.mission, key, timing)
+    if args.json:
+        out = result.to_json()
+        out.update({"mission": args.mission, "output": args.output, "plot": args.plot})
+        out["upload"] = None if upload is None else {"url": upload.url, "items": upload.items}
+        print(json.dumps(out, allow_nan=False))
+    else:
+        console = Console() if sys.stdout.isatty() else Console(width=160)
+        n = len(result.changed)
+        console.print(
+            f"{args.mission}: {n} of {len(result.before.legs)} legs crossed obstacles and were "
+            f"rerouted (+{sum(c.added for c in result.changed)} waypoints, +"
+            f"{result.extra_length:.1f} m, extra cost {result.extra_cost:.1f}) in "
+            f"{result.time_s:.2f} s; wrote {args.output} ({len(result.mission.items)} items, "
+            "every leg clear)",
+            highlight=False,
+            soft_wrap=True,
+        )
+        if n:
+            console.print(reroute_table(result))
+        if args.plot is not None:
+            console.print(f"  plot: {args.plot}", highlight=False, soft_wrap=True)
+        if upload is not None:
+            console.print(
+                f"  uploaded {upload.items} items to system {upload.target_system} "
+                f"({upload.firmware}) on {upload.url}",
+                highlight=False,
+                soft_wrap=True,
+            )
+    for note in (*result.before.notes, *result.warnings, *lost_in(args.output, result.mission)):
+        sys.stderr.write(f"mavmission: note: {note}\n")
+    return EXIT_OK
+
+
+def _upload_rerouted(args: argparse.Namespace, mission: Any, key: Any, timing: Any) -> Any:
+    from mavmission.errors import InputError
+    from mavmission.mavlink.transfers import upload_mission
+    from mavmission.mission.build import retarget
+
+    view = _ProgressView()
+    try:
+        with _connect(argparse.Namespace(**{**vars(args), "url": args.upload}), key) as conn:
+            to_send = mission
+            if conn.firmware != mission.firmware:
+                try:
+                    to_send = retarget(mission, conn.firmware)
+                except ValueError as exc:
+                    raise InputError(f"--upload {args.upload}: {exc}") from None
+            return upload_mission(
+                conn, to_send, verify=not args.no_verify, timing=timing, progress=view
+            )
+    finally:
+        view.close()
+
+
 # --------------------------------------------------------------------------- main
 
 _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
@@ -775,10 +1330,13 @@ _COMMANDS: list[Callable[[argparse._SubParsersAction[_Parser]], None]] = [
     _add_plan,
     _add_convert,
     _add_show,
+    _add_check,
+    _add_reroute,
     _add_upload,
     _add_download,
     _add_clear,
     _add_fake_autopilot,
+    _add_batch,
     _add_demo,
 ]
 
