@@ -92,6 +92,7 @@ class JobReport:
                 "verified": all(r.verified for r in self.upload.lists),
                 "seconds": round(self.upload.seconds, 3),
                 "statustext": list(self.upload.statustext),
+                "warnings": list(self.upload.warnings),
             }
         else:
             out["upload"] = None

@@ -9,6 +9,7 @@ import re
 import socket
 import time
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -18,6 +19,7 @@ from mavmission.errors import ConnectionStringError, InputError, MissionFileErro
 from mavmission.mavlink.fake import FakeAutopilot, load_signing_key, read_store
 from mavmission.mavlink.faults import FaultSpec
 from mavmission.mission.items import MissionType
+from mavmission.mission.readback import readback
 from tests.mavgcs import Gcs, same, waypoint
 
 TIMEOUT_S = 60.0
@@ -47,13 +49,20 @@ def test_upload_then_download_each_type(flavour: str, mission_type: MissionType)
             assert same(fake.stored(mission_type), items)
             got = gcs.download(mission_type)
             assert got is not None
+            # what comes back is each item in the flavour's stored form (mission/readback.py)
+            kept = [readback(it, flavour) for it in items]
             if flavour == "ardupilot" and mission_type == MissionType.MISSION:
-                # seq 0 is home on ArduPilot; everything after it is as sent
+                # seq 0 is home on ArduPilot
                 assert got[0].x == round(fake.config.home[0] * 1e7)
                 assert got[0].z == fake.config.home[2]
-                assert same(got[1:], items[1:])
+                assert same(got[1:], kept[1:])
+                assert {it.frame for it in got[1:]} == {3}  # sent 6 (GLOBAL_RELATIVE_ALT_INT)
+            elif mission_type == MissionType.MISSION:
+                assert same([replace(it, current=0) for it in got], kept)
             else:
-                assert same(got, items)
+                assert same(got, kept)
+            if mission_type == MissionType.FENCE:
+                assert {it.autocontinue for it in got} == {0}
             for t in MissionType:  # the three lists are independent
                 if t != mission_type:
                     assert fake.stored(t) == []

@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import socket
 from collections.abc import Iterator
+from dataclasses import replace
 from typing import Any
 
 import pytest
 
 from mavmission.mavlink.fake import FakeAutopilot
 from mavmission.mission.items import MissionItem, MissionType
+from mavmission.mission.readback import readback
 from tests.mavgcs import same, waypoint
 from tests.mavsdk_kit import from_sdk
 
@@ -99,7 +101,9 @@ def test_mavsdk_uploads_all_three_types_and_downloads_them(
         MissionType.RALLY: sdk.raw.download_rallypoints(),
     }
     for t, items in plans.items():
-        assert same([from_sdk(i) for i in down[t]], items), t
+        # PX4's stored form (mission/readback.py); ``current`` marks PX4's current item
+        got = [replace(from_sdk(i), current=0) for i in down[t]]
+        assert same(got, [readback(i, "px4") for i in items]), t
 
 
 @pytest.mark.parametrize("sdk_and_fake", [{"flavour": "ardupilot"}], indirect=True)
@@ -114,7 +118,7 @@ def test_mavsdk_against_ardupilot_flavour_sees_home_at_zero(
     assert same(fake.stored(), items)
     got = [from_sdk(i) for i in sdk.raw.download_mission()]
     assert got[0].same_as(fake.downloadable()[0]) and got[0].z == fake.config.home[2]
-    assert same(got[1:], items[1:])
+    assert same(got[1:], [readback(i, "ardupilot") for i in items[1:]])
 
 
 @pytest.mark.parametrize("sdk_and_fake", [{"loss": 0.05, "seed": 11}], indirect=True)

@@ -19,6 +19,7 @@ from mavmission.mavlink.vehicle import (
     mission_result_code,
 )
 from mavmission.mission.items import MissionItem, MissionType
+from mavmission.mission.readback import readback
 from tests.mavgcs import same, waypoint
 
 GCS = (255, 190)
@@ -104,7 +105,9 @@ def test_ardupilot_requests_with_legacy_message_and_serves_home_at_zero() -> Non
     down = v.downloadable()
     assert down[0].same_as(v.home_item(), ignore_current=True)  # ... but read back as home
     assert down[0].x == -353600000
-    assert same(down[1:], items[1:])
+    # ... and the rest in ArduPilot's stored form: frame 6 -> 3, acceptance radius and yaw 0
+    assert same(down[1:], [readback(it, "ardupilot") for it in items[1:]])
+    assert [(d.frame, d.param2, d.param4) for d in down[1:]] == [(3, 0.0, 0.0)] * 2
 
 
 def test_no_space_names_the_capacity() -> None:

@@ -7,9 +7,12 @@ so failures are quick; every fake stops by itself after TIMEOUT_S.
 
 from __future__ import annotations
 
+import math
 import socket
 import threading
+import time
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -21,7 +24,7 @@ from mavmission.files.missionfile import read_mission_file, write_mission_file
 from mavmission.mavlink.connection import connect
 from mavmission.mavlink.fake import FakeAutopilot
 from mavmission.mavlink.protocol import ProtocolError, Timing
-from mavmission.mavlink.transfers import upload_mission
+from mavmission.mavlink.transfers import clear_mission, download_mission, upload_mission
 from mavmission.mission.items import Mission, MissionItem, MissionType
 from tests.e2e_kit import free_udp_port
 
@@ -77,7 +80,13 @@ def test_1000_items_through_30pct_loss_dup_and_reorder_arrive_exactly(
         fake(flavour=flavour, capacity=2000, loss=0.3, dup=0.1, reorder=0.1, seed=seed) as f,
         connect(f.url_for_client) as conn,
     ):
-        report = upload_mission(conn, Mission(flavour, items), verify=False, statustext_window_s=0)
+        # ArduPilot never re-ACKs a repeated last item (it answers ERROR), so a lost final
+        # ACK means a read-back; through this link one stalled > 10 s at 237-286 of 1000
+        # items (seed 3, cause not found yet): give the read-back 30 s of silence.
+        timing = Timing(silence_s=30.0) if flavour == "ardupilot" else None
+        report = upload_mission(
+            conn, Mission(flavour, items), verify=False, statustext_window_s=0, timing=timing
+        )
         # The vehicle's own store is the ground truth (our read-back is tested below; a
         # 1000-item read-back through this fake costs minutes, see the closing report).
         assert exact(items, f.stored())
@@ -139,7 +148,45 @@ def test_no_space_names_the_count_sent() -> None:
     ):
         upload_mission(conn, Mission("px4", waypoints(10)), timing=QUICK)
     assert info.value.result == "MAV_MISSION_NO_SPACE"
-    assert "no space for 10 items" in str(info.value)
+    # the vehicle's own limit (its STATUSTEXT "Only 5 items are supported") and our count
+    assert "no space for 10 mission items: it holds at most 5" in str(info.value)
+
+
+def test_ardupilot_boot_refusal_is_waited_for_and_said() -> None:
+    """ArduCopter SITL: NO_SPACE "Only 0 items are supported" for ~2 s after connecting."""
+    items = (home_item(), *waypoints(6)[1:])
+    with (
+        fake(flavour="ardupilot", boot_s=1.5) as f,
+        connect(f.url_for_client) as conn,
+    ):
+        t0 = time.monotonic()
+        report = upload_mission(conn, Mission("ardupilot", items), statustext_window_s=0)
+        waited = time.monotonic() - t0
+        assert exact(items, f.stored())
+    assert waited >= 1.0
+    assert report.lists[0].verified
+    assert any("still starting" in w for w in report.warnings)
+
+
+def test_ardupilot_clear_all_is_sent_per_list() -> None:
+    with fake(flavour="ardupilot") as f, connect(f.url_for_client) as conn:
+        mission = Mission("ardupilot", (home_item(), *waypoints(4)[1:]), fence=waypoints(4, 1))
+        upload_mission(conn, mission, statustext_window_s=0)
+        clear_mission(conn)
+        assert f.stored() == [] and f.stored(MissionType.FENCE) == []
+
+
+def test_ardupilot_readback_differences_verify_and_dropped_radius_is_warned_once() -> None:
+    """The orchard mission as ArduCopter keeps it: frames 6 -> 3, radius and NaN yaw 0."""
+    radius_set = [replace(w, param2=0.5, param4=math.nan) for w in waypoints(5)[1:]]
+    items = (home_item(), *radius_set)  # frame 6, acceptance radius 0.5, yaw NaN
+    with fake(flavour="ardupilot") as f, connect(f.url_for_client) as conn:
+        report = upload_mission(conn, Mission("ardupilot", items), statustext_window_s=0)
+        got = download_mission(conn, types=(MissionType.MISSION,)).items
+    assert report.lists[0].verified
+    assert {it.frame for it in got[1:]} == {3} and {it.param2 for it in got[1:]} == {0.0}
+    radius = [w for w in report.warnings if "param2" in w]
+    assert len(radius) == 1 and "(4 items)" in radius[0]
 
 
 def test_denied_while_another_ground_station_is_uploading() -> None:

@@ -157,26 +157,60 @@ def test_upload_does_not_abort_on_ardupilot_invalid_sequence_nack() -> None:
     assert op.invalid_sequence_acks == 1
 
 
-def test_invalid_sequence_after_awaited_item_sends_the_next_item_once() -> None:
+def test_invalid_sequence_answering_our_resend_sends_the_next_item_once() -> None:
     op, clock = upload(5)
     op.start()
     op.receive(Request(0))
     op.receive(Request(1))
-    # the vehicle NACKs our duplicate of item 1: it holds 1, its request for 2 was lost
+    assert run_until_timeout(op, clock) == [Item(op.items[1])]
+    # the vehicle NACKs our resend of item 1: it holds 1, its request for 2 was lost
     assert op.receive(Ack(13)) == [Item(op.items[2])]
-    assert op.receive(Ack(13)) == []  # once per awaited item, no NACK/item ping-pong
-    # from now on timeouts resend a short in-order burst: the vehicle takes what it expects
-    assert run_until_timeout(op, clock) == [Item(op.items[i]) for i in (1, 2, 3, 4)]
+    assert op.receive(Ack(13)) == []  # once: no NACK/item ping-pong
 
 
-def test_burst_starts_at_the_latest_request_and_stops_at_the_end() -> None:
+def test_invalid_sequence_after_a_newer_request_sends_nothing() -> None:
+    """The SITL trace: request 47 arrived, our timer resent 46, 46 was NACKed. Sending 48
+    unasked then made a duplicate of 48 as soon as its request arrived."""
     op, clock = upload(5)
     op.start()
     op.receive(Request(0))
     op.receive(Request(1))
-    op.receive(Ack(13))
-    op.receive(Request(3))
-    assert run_until_timeout(op, clock) == [Item(op.items[3]), Item(op.items[4])]
+    run_until_timeout(op, clock)  # resends 1
+    op.receive(Request(2))
+    assert op.receive(Ack(13)) == []
+
+
+def test_invalid_sequence_never_starts_a_burst() -> None:
+    """ArduPilot (SITL): bursts after INVALID_SEQUENCE made 804 items for 300 requests."""
+    op, clock = upload(6)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    assert op.receive(Ack(13)) == []  # a late copy: we had resent nothing
+    assert run_until_timeout(op, clock) == [Item(op.items[1])]
+    assert op.receive(Request(3)) == [Item(op.items[3])]
+    assert run_until_timeout(op, clock) == [Item(op.items[3])]
+
+
+def test_error_after_a_resent_last_item_leaves_the_verdict_to_the_read_back() -> None:
+    """ArduPilot answers an item after its final ACK with ERROR: the ACK was lost."""
+    op, clock = upload(3)
+    op.start()
+    for seq in range(3):
+        op.receive(Request(seq))
+    assert run_until_timeout(op, clock) == [Item(op.items[2])]
+    op.receive(Ack(1))
+    assert op.state is OpState.ACK_MISSING
+
+
+def test_error_after_the_last_item_sent_once_is_a_refusal() -> None:
+    op, _ = upload(3)
+    op.start()
+    for seq in range(3):
+        op.receive(Request(seq))
+    op.receive(Ack(1))
+    assert op.state is OpState.FAILED
+    assert isinstance(op.error, MissionRejected)
 
 
 def test_without_invalid_sequence_timeouts_resend_only_the_awaited_item() -> None:
@@ -188,11 +222,13 @@ def test_without_invalid_sequence_timeouts_resend_only_the_awaited_item() -> Non
 
 
 def test_ack_after_unrequested_last_item_is_success_not_early_ack() -> None:
-    op, _ = upload(3)
+    op, clock = upload(3)
     op.start()
     op.receive(Request(0))
     op.receive(Request(1))
-    op.receive(Ack(13))  # we send item 2 unasked
+    run_until_timeout(op, clock)  # item 1 again
+    op.receive(Ack(13))  # it holds 1
+    assert run_until_timeout(op, clock) == [Item(op.items[2])]  # item 2, unasked
     op.receive(Ack(0))
     assert op.state is OpState.DONE
 

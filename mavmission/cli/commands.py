@@ -386,6 +386,8 @@ def _cmd_upload(args: argparse.Namespace) -> int:
                 f"note: the final MISSION_ACK for the {type_name(r.mission_type)} list was lost; "
                 "the read-back matched, so the upload is complete"
             )
+    for note in report.warnings:
+        print(f"warning: {note}")
     for text in report.statustext:
         print(f"vehicle: {text}")
     return EXIT_OK
@@ -453,7 +455,7 @@ def _add_fake_autopilot(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--capacity",
         type=int,
         metavar="N",
-        help="mission items the vehicle can hold (default PX4 65534, ArduPilot 724 incl. home)",
+        help="mission items the vehicle can hold (default PX4 65534, ArduPilot 650 incl. home)",
     )
     p.add_argument("--fence-capacity", type=int, default=64, metavar="N")
     p.add_argument("--rally-capacity", type=int, default=32, metavar="N")
@@ -507,6 +509,15 @@ def _add_fake_autopilot(sub: argparse._SubParsersAction[_Parser]) -> None:
         "after N repeated requests or N re-request intervals of silence, then ignored until "
         "the next MISSION_REQUEST_LIST",
     )
+    hooks.add_argument(
+        "--boot-s",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="start-up as ArduPilot's: for S seconds from the first ground-station message "
+        "refuse MISSION_COUNT (NO_SPACE, 'Only 0 items are supported'), then ignore it "
+        "(ArduCopter SITL: about 2.7; default 0)",
+    )
     hooks.add_argument("--retry-interval", type=float, metavar="S", help="re-request interval")
     hooks.add_argument("--max-retries", type=int, metavar="N", help="re-requests before giving up")
     p.set_defaults(handler=_cmd_fake_autopilot)
@@ -538,6 +549,8 @@ def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
     for flag, value, low, high in checks:
         if value is not None and not low <= value <= high:
             raise InputError(f"{flag}: must be {low}..{high} (got {value})")
+    if args.boot_s < 0:
+        raise InputError(f"--boot-s: must be >= 0 seconds (got {args.boot_s})")
     if args.delay_ms < 0:
         raise InputError(f"--delay-ms: must be >= 0 (got {args.delay_ms})")
     if args.timeout is not None and args.timeout <= 0:
@@ -574,6 +587,7 @@ def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
         max_retries=args.max_retries,
         duplicates=args.duplicates,
         abandon_download=args.abandon_download,
+        boot_s=args.boot_s,
     )
     try:
         where = fake.start(args.url)
@@ -807,6 +821,8 @@ def _print_job(source: str, report: Any, *, dry_run: bool) -> None:
                     f"  note: the final MISSION_ACK for the {type_name(x.mission_type)} list "
                     "was lost; the read-back matched, so the upload is complete"
                 )
+        for note in u.warnings:
+            print(f"  warning: {note}")
         for text in u.statustext:
             print(f"  vehicle: {text}")
     elif dry_run:

@@ -212,6 +212,19 @@ class Connection:
         """``ardupilot`` (home at seq 0) or ``px4`` for everything else."""
         return "ardupilot" if self.autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA else "px4"
 
+    @property
+    def autopilot_kind(self) -> str | None:
+        """``ardupilot`` or ``px4`` when the heartbeat names that autopilot, else None.
+
+        Read-back verification models what these two store (mission/readback.py); any
+        other vehicle (e.g. MAVSDK's mission_raw_server) is expected to keep items as sent.
+        """
+        if self.autopilot == MAV_AUTOPILOT_ARDUPILOTMEGA:
+            return "ardupilot"
+        if self.autopilot == MAV_AUTOPILOT_PX4:
+            return "px4"
+        return None
+
     def close(self) -> None:
         with suppress(OSError):
             self.master.close()

@@ -217,6 +217,7 @@ class FakeAutopilot:
         duplicates: str | None = None,
         home: tuple[float, float, float] | None = None,
         abandon_download: int | None = None,
+        boot_s: float = 0.0,
     ) -> None:
         self.config = VehicleConfig(
             flavour=flavour,
@@ -234,6 +235,7 @@ class FakeAutopilot:
             statustext_after_upload=statustext_after_upload,
             duplicates=duplicates,
             abandon_download=abandon_download,
+            boot_s=boot_s,
         )
         if home is not None:
             self.config = dataclasses.replace(self.config, home=home)

@@ -108,14 +108,23 @@ class UdpRelay:
     datagram is one packet for the fault lines. Stops by itself after ``timeout_s``.
     """
 
-    def __init__(self, vehicle_port: int, spec: FaultSpec, *, timeout_s: float = 120.0) -> None:
+    def __init__(
+        self,
+        vehicle_port: int,
+        spec: FaultSpec,
+        *,
+        timeout_s: float = 120.0,
+        vehicle_side_port: int = 0,
+    ) -> None:
+        """``vehicle_side_port``: where the relay takes the vehicle's datagrams (0: any free
+        port). PX4 SITL sends to a fixed port (14550), so the relay must listen there."""
         self.spec = spec
         self._vehicle = ("127.0.0.1", vehicle_port)
         self._timeout_s = timeout_s
         self._gcs_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._gcs_side.bind(("127.0.0.1", 0))
         self._vehicle_side = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._vehicle_side.bind(("127.0.0.1", 0))
+        self._vehicle_side.bind(("127.0.0.1", vehicle_side_port))
         self.port: int = self._gcs_side.getsockname()[1]
         self._up: FaultLine[bytes] = spec.line("up")
         self._down: FaultLine[bytes] = spec.line("down")

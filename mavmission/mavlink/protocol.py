@@ -60,6 +60,8 @@ __all__ = [
 ALL_TYPES = 255
 
 ACCEPTED = 0
+ERROR = 1
+NO_SPACE = 4
 INVALID_SEQUENCE = 13
 
 #: MAV_MISSION_RESULT values by number (common.xml).
@@ -526,14 +528,15 @@ class UploadOp(Operation):
         self._all_sent_at: float | None = None
         #: The item the vehicle is believed to wait for: resent on timeouts.
         self._awaited = 0
-        self._speculated_after = -1
-        #: Items resent per timeout: 1, or WINDOW once the vehicle has NACKed with
-        #: INVALID_SEQUENCE (ArduPilot-like: it takes the next in-order items of a burst
-        #: instead of re-requesting, so a burst survives a lost request).
-        self._window = 1
+        #: Timeouts in a row without a new request: each widens the resend by one item, up
+        #: to WINDOW (a NACK never does: each surplus item is one more NACK, and after the
+        #: final ACK one more MISSION_ACK ERROR).
         self._unanswered = 0
+        self._last_resent = -1
         self._last_item_sent = -1
         self._sent_last = False
+        #: How often the last item was sent: more than once, an ERROR may answer a duplicate.
+        self._last_sends = 0
 
     @property
     def last_acknowledged(self) -> int:
@@ -622,6 +625,7 @@ class UploadOp(Operation):
         self._last_item_sent = seq
         if seq == self.count - 1:
             self._sent_last = True
+            self._last_sends += 1
             if restart_final:
                 # Restarted on every request for the last item: the vehicle lacks it yet.
                 self._all_sent_at = self.clock()
@@ -642,15 +646,16 @@ class UploadOp(Operation):
     def _on_ack(self, msg: Ack) -> list[Message]:
         if msg.result == INVALID_SEQUENCE:
             # ArduPilot NACKs a wrong-seq item, carries on, and re-requests only once a
-            # second. Either our resend of the awaited item k was a duplicate (it holds k and
-            # its request for k+1 was lost) or a late copy of an older item arrived (it still
-            # wants k). Send k+1 once, unasked, and resend both k and k+1 on timeouts until
-            # the next request: whichever it expects is taken, and so is k+1 right after k.
+            # second. Only when it answers our resend of the awaited item k, with no newer
+            # request since, does it mean "I hold k, my request for k+1 was lost" (on TCP
+            # a request for k+1 sent before the NACK arrives before it): then send k+1, once.
+            # Any other NACK answers a duplicate or a late copy, and more items would only
+            # make more NACKs (and, after the final ACK, MISSION_ACK ERRORs).
             self.invalid_sequence_acks += 1
-            self._window = self.WINDOW
             k = self.highest_requested
-            if 0 <= k < self.count - 1 and self._speculated_after < k:
-                self._speculated_after = k
+            if 0 <= k < self.count - 1 and self._last_resent == k == self._awaited:
+                self._awaited = k + 1
+                self._last_resent = k + 1
                 self._sent(first=False)
                 return self._send_item(k + 1, restart_final=False)
             return []
@@ -670,6 +675,12 @@ class UploadOp(Operation):
                     "or unknown, so this is not a success"
                 )
             )
+        if msg.result == ERROR and self._last_sends > 1:
+            # ArduPilot answers an item that arrives after the upload ended with ERROR: our
+            # resend of the last item after its final ACK was lost. Only the read-back can
+            # tell that from a refusal of the last item, so it decides (as for a lost ACK).
+            self.state = OpState.ACK_MISSING
+            return []
         item = None
         if self._last_item_sent >= 0 and msg.result not in (4, 14):
             item = self.items[self._last_item_sent]
@@ -695,7 +706,8 @@ class UploadOp(Operation):
         # duplicate of k (and, like MAVSDK's server, restarts its re-request timer on it)
         # holds k and waits for k+1, whose request was lost.
         self._unanswered += 1
-        window = max(self._window, min(self.WINDOW, self._unanswered))
+        window = min(self.WINDOW, self._unanswered)
+        self._last_resent = self._awaited
         out = self._send_item(self._awaited, restart_final=False)
         for seq in range(self._awaited + 1, min(self.count, self._awaited + window)):
             out += self._send_item(seq, restart_final=False)
@@ -757,6 +769,7 @@ class DownloadOp(Operation):
         timing: Timing | None = None,
         clock: Clock | None = None,
         resync: bool = False,
+        after_upload: bool = False,
     ) -> None:
         super().__init__(mission_type, timing=timing, clock=clock)
         self.count: int | None = None
@@ -773,6 +786,12 @@ class DownloadOp(Operation):
         self.walked = 0
         if resync:
             self._rto.floor = self.timing.resync_rto_min_s
+        #: A read-back right after an upload: there MISSION_ACK ERROR is
+        #: ArduPilot's answer to a duplicate item that arrived after its final ACK (it
+        #: answers every item outside an upload so), not a refusal of the download, which
+        #: it never answers with ERROR. Ignored then; REQUEST_LIST is resent on timeouts.
+        self.after_upload = after_upload
+        self.leftover_acks = 0
 
     @property
     def progress(self) -> tuple[int, int]:
@@ -794,6 +813,9 @@ class DownloadOp(Operation):
             and self._matches(msg.mission_type)
             and msg.result not in (ACCEPTED, INVALID_SEQUENCE)  # leftovers of an upload
         ):
+            if self.after_upload and msg.result == ERROR:
+                self.leftover_acks += 1
+                return []
             return self._fail(
                 MissionRejected(
                     _result_name(msg.result),

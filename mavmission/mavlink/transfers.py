@@ -4,6 +4,7 @@ verification: the operations a user asks for, each a sequence of protocol operat
 
 from __future__ import annotations
 
+import re
 import struct
 import time
 from collections.abc import Sequence
@@ -34,6 +35,7 @@ from mavmission.mavlink.protocol import (
     type_name,
 )
 from mavmission.mission.items import Mission, MissionItem, MissionType
+from mavmission.mission.readback import dropped_settings, same_readback
 from mavmission.mission.validity import problems_in
 
 __all__ = [
@@ -76,6 +78,8 @@ class UploadReport:
     lists: tuple[ListReport, ...]
     seconds: float
     statustext: tuple[str, ...] = ()
+    #: Things the pilot should know: values the vehicle does not store, a boot-time wait.
+    warnings: tuple[str, ...] = ()
 
     @property
     def items(self) -> int:
@@ -107,12 +111,16 @@ def compare_lists(
     got: Sequence[MissionItem],
     *,
     home_at_zero: bool = False,
+    firmware: str | None = None,
     max_lines: int = 12,
 ) -> list[str]:
     """Readable differences between what we sent and what the vehicle holds; [] if equal.
 
-    Allowed differences: float32 rounding of params and z, the ``current`` flag, and on
-    ArduPilot's mission list the content of seq 0 (home, which the vehicle overwrites).
+    With ``firmware`` ("ardupilot" or "px4") each sent item is compared with what that
+    autopilot keeps of it (:func:`mavmission.mission.readback.readback`: mapped frames,
+    dropped and truncated params, its own flags). Without, only float32 rounding of params
+    and z and the ``current`` flag may differ. On ArduPilot's mission list seq 0 (home,
+    which the vehicle overwrites) is skipped (``home_at_zero``).
     """
     lines: list[str] = []
     if len(sent) != len(got):
@@ -120,7 +128,10 @@ def compare_lists(
     for index, (a, b) in enumerate(zip(sent, got, strict=False)):
         if home_at_zero and index == 0:
             continue
-        diffs = _normalise(a).differences(_normalise(b))
+        if firmware is not None:
+            diffs = same_readback(a, b, firmware)
+        else:
+            diffs = _normalise(a).differences(_normalise(b))
         if diffs:
             lines.append(f"seq {index}: " + "; ".join(f"{d} (sent != vehicle)" for d in diffs))
     if len(lines) > max_lines:
@@ -146,11 +157,13 @@ def _download_list(
     timing: Timing | None,
     progress: ProgressCallback | None,
     phase: str,
+    *,
+    after_upload: bool = False,
 ) -> list[MissionItem]:
     # A vehicle that is neither PX4 nor ArduPilot (MAVSDK's server says GENERIC) gets the
     # pointer resync of DownloadOp; PX4 would abort on it, ArduPilot serves any seq.
     resync = conn.autopilot not in (MAV_AUTOPILOT_PX4, MAV_AUTOPILOT_ARDUPILOTMEGA)
-    op = DownloadOp(mission_type, timing=timing, resync=resync)
+    op = DownloadOp(mission_type, timing=timing, resync=resync, after_upload=after_upload)
     conn.run(op, phase=phase, progress=progress)
     return op.items
 
@@ -170,7 +183,7 @@ def _read_back(
     name = type_name(op.mission_type)
     for _ in range(_RESUMES):
         try:
-            return _download_list(conn, op.mission_type, timing, progress, phase)
+            return _download_list(conn, op.mission_type, timing, progress, phase, after_upload=True)
         except MissionRejected as exc:
             if op.state is not OpState.ACK_MISSING or exc.result != "MAV_MISSION_DENIED":
                 raise
@@ -192,6 +205,131 @@ def _read_back(
 
 _RESUMES = 5
 
+#: ArduPilot answers an item within 5-6 ms on its TCP port (its 400 Hz loop), with jitter of
+#: the same size; a retransmission timer of a few milliseconds fires inside that jitter and
+#: every duplicate is NACKed (INVALID_SEQUENCE), or answered with MISSION_ACK ERROR once the
+#: upload is over. It re-requests a missing item itself every second.
+ARDUPILOT_RTO_MIN_S = 0.05
+
+#: How long a vehicle that refuses uploads while it boots is waited for (ArduPilot: about
+#: 3 s from the first connection).
+BOOT_WAIT_S = 15.0
+_BOOT_RETRY_S = 0.4
+_REASON_S = 0.2
+_NOT_READY = "Only 0 items are supported"
+_LIMIT = re.compile(r"Only (\d+) items are supported")
+
+#: PX4 may serve the previous mission for a few milliseconds after the final ACK (its
+#: mission manager re-reads the list the navigator published); a mismatch is read again.
+_PX4_REREADS = 4
+_PX4_REREAD_S = 0.3
+
+
+def _timing_for(conn: Connection, timing: Timing | None) -> Timing | None:
+    if conn.firmware != "ardupilot":
+        return timing
+    base = timing or Timing()
+    if base.rto_min_s >= ARDUPILOT_RTO_MIN_S:
+        return base
+    return replace(
+        base,
+        rto_min_s=ARDUPILOT_RTO_MIN_S,
+        rto_max_s=max(base.rto_max_s, ARDUPILOT_RTO_MIN_S),
+    )
+
+
+def _upload_list(
+    conn: Connection,
+    items: Sequence[MissionItem],
+    mission_type: int,
+    timing: Timing | None,
+    progress: ProgressCallback | None,
+    notes: list[str],
+) -> UploadOp:
+    """One list's upload, waiting out a vehicle that is still booting.
+
+    ArduPilot answers MISSION_COUNT with NO_SPACE and "Only 0 items are supported" for about
+    two seconds after the first connection (its mission storage is not initialised yet),
+    then ignores COUNT for a moment, then serves: that NO_SPACE is "not ready", not "too
+    many items". A real NO_SPACE names the vehicle's limit, which the error repeats.
+    """
+    name = type_name(mission_type)
+    t0 = time.monotonic()
+    while True:
+        op = UploadOp(
+            items,
+            mission_type,
+            timing=timing,
+            command_name=lambda v: enum_name("MAV_CMD", v),
+            frame_name=lambda v: enum_name("MAV_FRAME", v),
+        )
+        first_text = len(conn.statustext)
+        try:
+            conn.run(op, phase=f"upload {name}", progress=progress)
+            return op
+        except MissionRejected as exc:
+            if exc.result != "MAV_MISSION_NO_SPACE" or op.highest_requested >= 0:
+                raise
+            # ArduPilot sends its reason as STATUSTEXT right after the ACK: collect it.
+            conn.pump(_REASON_S)
+            said = conn.statustext[first_text:]
+            waited = time.monotonic() - t0
+            if any(_NOT_READY in t for t in said) and waited < BOOT_WAIT_S:
+                if not any("still starting" in n for n in notes):
+                    notes.append(
+                        f'the vehicle was still starting (it answered NO_SPACE, "{_NOT_READY}"); '
+                        "waited for it and retried"
+                    )
+                conn.pump(_BOOT_RETRY_S)
+                continue
+            if any(_NOT_READY in t for t in said):
+                raise MissionRejected(
+                    exc.result,
+                    f"upload failed: the vehicle still refused the {name} list after "
+                    f'{waited:.0f} s with "{_NOT_READY}" (MAV_MISSION_NO_SPACE): it has not '
+                    "finished starting (its mission storage is not ready); try again later",
+                ) from exc
+            limit = next((m for t in said if (m := _LIMIT.search(t))), None)
+            if limit is None:
+                raise
+            home = (
+                " (the count includes home at seq 0)"
+                if conn.firmware == "ardupilot" and mission_type == MissionType.MISSION
+                else ""
+            )
+            advice = (
+                "plan with --fence-simplify, fly with --no-fence, or merge obstacles"
+                if mission_type == MissionType.FENCE
+                else "simplify the path (fewer, longer legs) or split the mission"
+            )
+            raise MissionRejected(
+                exc.result,
+                f"upload failed: the vehicle has no space for {len(items)} {name} items: it "
+                f'holds at most {limit.group(1)} (it said "{limit.group(0)}", '
+                f"MAV_MISSION_NO_SPACE){home}; {advice}",
+            ) from exc
+
+
+def _verify(
+    conn: Connection,
+    op: UploadOp,
+    timing: Timing | None,
+    progress: ProgressCallback | None,
+    kind: str | None,
+) -> list[str]:
+    name = type_name(op.mission_type)
+    home_at_zero = conn.firmware == "ardupilot" and op.mission_type == MissionType.MISSION
+    tries = _PX4_REREADS if kind == "px4" else 1
+    diff: list[str] = []
+    for attempt in range(tries):
+        if attempt:
+            conn.pump(_PX4_REREAD_S)
+        got = _read_back(conn, op, timing, progress, f"verify {name}")
+        diff = compare_lists(op.items, got, home_at_zero=home_at_zero, firmware=kind)
+        if not diff:
+            break
+    return diff
+
 
 def upload_mission(
     conn: Connection,
@@ -206,31 +344,27 @@ def upload_mission(
 
     The mission list is always sent (an empty one clears the vehicle's); empty fence and
     rally lists are left alone. When the final ACK is lost the list is downloaded and
-    compared even with ``verify=False``: that read-back alone decides success.
+    compared even with ``verify=False``: that read-back alone decides success. On ArduPilot
+    and PX4 the read-back is compared with what that autopilot stores of each item
+    (mission/readback.py); values it drops are reported in ``warnings``.
     """
     start = time.monotonic()
     first_text = len(conn.statustext)
     reports = []
-    home_at_zero = conn.firmware == "ardupilot"
+    kind = conn.autopilot_kind
+    notes: list[str] = []
+    timing = _timing_for(conn, timing)
     for mission_type, items in _lists_of(mission):
         name = type_name(mission_type)
+        if kind is not None:
+            notes += dropped_settings(items, kind, command_name=lambda v: enum_name("MAV_CMD", v))
         t0 = time.monotonic()
-        op = UploadOp(
-            items,
-            mission_type,
-            timing=timing,
-            command_name=lambda v: enum_name("MAV_CMD", v),
-            frame_name=lambda v: enum_name("MAV_FRAME", v),
-        )
-        conn.run(op, phase=f"upload {name}", progress=progress)
+        op = _upload_list(conn, items, mission_type, timing, progress, notes)
         ack_lost = op.state is OpState.ACK_MISSING
         verified = False
         if verify or ack_lost:
-            got = _read_back(conn, op, timing, progress, f"verify {name}")
+            diff = _verify(conn, op, timing, progress, kind)
             ack_lost = op.state is OpState.ACK_MISSING
-            diff = compare_lists(
-                op.items, got, home_at_zero=home_at_zero and mission_type == MissionType.MISSION
-            )
             if diff:
                 lead = (
                     "the final MISSION_ACK never came and the vehicle holds a different list"
@@ -263,6 +397,7 @@ def upload_mission(
         lists=tuple(reports),
         seconds=time.monotonic() - start,
         statustext=tuple(conn.statustext[first_text:]),
+        warnings=tuple(notes),
     )
 
 
@@ -310,8 +445,44 @@ def download_mission(
 def clear_mission(
     conn: Connection, *, mission_type: int = ALL_TYPES, timing: Timing | None = None
 ) -> None:
-    """MISSION_CLEAR_ALL (default: all lists) until the vehicle acknowledges."""
-    conn.run(ClearOp(mission_type, timing=timing), phase="clear")
+    """MISSION_CLEAR_ALL (default: all lists) until the vehicle acknowledges.
+
+    ArduPilot refuses MAV_MISSION_TYPE_ALL (UNSUPPORTED) and clears nothing: it gets one
+    clear per list, as does any vehicle that answers 255 with UNSUPPORTED. PX4 may
+    acknowledge a clear sent within milliseconds of an upload and keep the list: there the
+    cleared lists are read back and cleared again while not empty.
+    """
+    per_type = [int(t) for t in MissionType]
+    types = [mission_type]
+    if mission_type == ALL_TYPES and conn.firmware == "ardupilot":
+        types = per_type
+    for t in types:
+        try:
+            conn.run(ClearOp(t, timing=timing), phase="clear")
+        except MissionRejected as exc:
+            if t != ALL_TYPES or exc.result != "MAV_MISSION_UNSUPPORTED":
+                raise
+            for each in per_type:
+                conn.run(ClearOp(each, timing=timing), phase="clear")
+    if conn.autopilot_kind != "px4":
+        return
+    check = per_type if mission_type == ALL_TYPES else [mission_type]
+    for _ in range(_PX4_REREADS):
+        left = [t for t in check if _count_of(conn, t, timing)]
+        if not left:
+            return
+        for t in left:
+            conn.run(ClearOp(t, timing=timing), phase="clear")
+    raise VerificationError(
+        "clear: the vehicle acknowledged MISSION_CLEAR_ALL but still holds "
+        + ", ".join(type_name(t) for t in left)
+        + " items"
+    )
+
+
+def _count_of(conn: Connection, mission_type: int, timing: Timing | None) -> int:
+    conn.pump(0.15)
+    return len(_download_list(conn, mission_type, timing, None, "check clear"))
 
 
 def set_current(conn: Connection, seq: int, *, timing: Timing | None = None) -> None:

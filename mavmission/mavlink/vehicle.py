@@ -24,6 +24,7 @@ from typing import Any
 from pymavlink.dialects.v20 import common as mavlink2
 
 from mavmission.mission.items import MissionItem, MissionType
+from mavmission.mission.readback import readback
 
 __all__ = [
     "DUPLICATE_MODES",
@@ -89,8 +90,8 @@ class VehicleConfig:
     flavour: str = "px4"
     sysid: int = 1
     compid: int = 1
-    #: Mission capacity in items; None = flavour default (PX4 SITL 65534, ArduPilot 724,
-    #: which includes the home item at seq 0).
+    #: Mission capacity in items; None = flavour default (PX4 SITL 65534, ArduCopter SITL
+    #: 650, which includes the home item at seq 0).
     capacity: int | None = None
     fence_capacity: int = 64
     rally_capacity: int = 32
@@ -132,6 +133,11 @@ class VehicleConfig:
     #: requests are ignored until the next MISSION_REQUEST_LIST. The heartbeat then says
     #: MAV_AUTOPILOT_GENERIC, as MAVSDK's server does.
     abandon_download: int | None = None
+    #: Seconds from the first message a ground station sends until uploads are served, as
+    #: ArduPilot boots when its first client connects: for the first 62 % of it
+    #: MISSION_COUNT gets NO_SPACE and "Only 0 items are supported", then it is ignored
+    #: (ArduCopter SITL: 1.85 s and 2.35 s of ~2.7 s). 0: ready at once.
+    boot_s: float = 0.0
 
     def __post_init__(self) -> None:
         if self.flavour not in FLAVOURS:
@@ -155,7 +161,7 @@ class VehicleConfig:
     def mission_capacity(self) -> int:
         if self.capacity is not None:
             return self.capacity
-        return 65534 if self.flavour == "px4" else 724
+        return 65534 if self.flavour == "px4" else 650
 
     @property
     def interval_s(self) -> float:
@@ -277,6 +283,10 @@ class Vehicle:
         self._last_done: tuple[Partner, int, int] | None = None
         self.current_seq = 0
         self.silent = False
+        #: When the first ground-station message arrived (the boot clock starts there).
+        self._first_contact: float | None = None
+        #: (type, seq) -> (stored item, what a download returns for it): see _download_item.
+        self._shown: dict[tuple[int, int], tuple[MissionItem, MissionItem]] = {}
         #: Bumped whenever a stored list changes, so the transport knows when to save.
         self.generation = 0
         self.stats: dict[str, int] = {
@@ -320,14 +330,28 @@ class Vehicle:
         return n
 
     def _download_item(self, mission_type: int, seq: int) -> MissionItem:
-        """One item as a download sends it (O(1): large lists are downloaded item by item)."""
-        if mission_type != MissionType.MISSION:
-            return self._lists[mission_type][seq]
-        if self.is_ardupilot and seq == 0:
-            item = self.home_item()
+        """One item as a download sends it (O(1): large lists are downloaded item by item).
+
+        Each item comes back in the flavour's stored form (mission/readback.py: frames
+        mapped, dropped params 0, ...), as the real autopilots return it; ArduPilot's
+        ``current`` is always 0, PX4's marks the current item.
+        """
+        if self.is_ardupilot and mission_type == MissionType.MISSION and seq == 0:
+            return self.home_item()
+        stored = self._lists[mission_type][seq]
+        cached = self._shown.get((mission_type, seq))
+        if cached is not None and cached[0] is stored:
+            item = cached[1]
         else:
-            item = self._lists[mission_type][seq]
-        return replace(item, current=1 if seq == self.current_seq else 0)
+            item = readback(stored, self.config.flavour)
+            self._shown[(mission_type, seq)] = (stored, item)
+        if (
+            mission_type == MissionType.MISSION
+            and not self.is_ardupilot
+            and seq == self.current_seq
+        ):
+            return replace(item, current=1)
+        return item
 
     def home_item(self) -> MissionItem:
         lat, lon, alt = self.config.home
@@ -408,7 +432,19 @@ class Vehicle:
         if self.silent:
             return []
         partner: Partner = (msg.get_srcSystem(), msg.get_srcComponent())
+        if self._first_contact is None:
+            self._first_contact = now
         return handler(self, msg, partner, now)
+
+    def booting(self, now: float) -> str | None:
+        """``refuse`` or ``ignore`` while the configured boot lasts, else None."""
+        boot = self.config.boot_s
+        if boot <= 0 or self._first_contact is None:
+            return None
+        since = now - self._first_contact
+        if since >= boot:
+            return None
+        return "refuse" if since < 0.62 * boot else "ignore"
 
     def _for_me(self, msg: Message) -> bool:
         if msg.target_system != self.config.sysid:
@@ -419,6 +455,14 @@ class Vehicle:
         mtype, count = msg.mission_type, msg.count
         if mtype not in (0, 1, 2):
             return [self._ack(partner, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)]
+        boot = self.booting(now)
+        if boot == "refuse":  # ArduPilot: mission storage not initialised yet
+            return [
+                self._ack(partner, mavlink2.MAV_MISSION_NO_SPACE, mtype),
+                self._text("Only 0 items are supported"),
+            ]
+        if boot == "ignore":
+            return []
         up = self._upload
         if up is not None and up.partner != partner:
             return [
@@ -464,6 +508,10 @@ class Vehicle:
         up = self._upload
         if up is None:
             done = self._last_done
+            if self.is_ardupilot:
+                # ArduPilot answers every item outside an upload with ERROR, also a
+                # duplicate that arrives just after its final ACK.
+                return [self._ack(partner, mavlink2.MAV_MISSION_ERROR, item.mission_type)]
             if done is not None and done == (partner, item.mission_type, item.seq + 1):
                 # The final ACK was lost and the GCS repeats its last item: ACK again (PX4).
                 return [self._ack(partner, mavlink2.MAV_MISSION_ACCEPTED, item.mission_type)]
@@ -683,6 +731,9 @@ class Vehicle:
                 self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
                 self._text("Cannot clear: mission upload in progress"),
             ]
+        if mtype == _ALL_TYPES and self.is_ardupilot:
+            # ArduPilot has no protocol object for MAV_MISSION_TYPE_ALL: nothing is cleared.
+            return [self._ack(partner, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)]
         if mtype == _ALL_TYPES:
             for t in MissionType:
                 self._store(t, [])
