@@ -632,3 +632,27 @@ def test_without_resync_an_old_item_is_ignored() -> None:
     for k in range(6):
         op.receive(Item(want[k]))
     assert op.receive(Item(want[2])) == []
+
+
+def test_px4_download_aborted_with_error_restarts_at_once_from_seq_0() -> None:
+    """PX4 SITL: a late, reordered request made it answer ERROR ("Req. WP was unexpected")
+    and drop the transfer; waiting for silence then cost seconds per abort."""
+    op = DownloadOp(timing=TIMING, clock=FakeClock(), restart_on_error=True)
+    op.start()
+    assert op.receive(Count(3)) == [Request(0)]
+    it = items(3)
+    assert op.receive(Item(it[0])) == [Request(1)]
+    assert op.receive(Ack(1)) == [RequestList(MissionType.MISSION)]
+    assert op.receive(Count(3)) == [Request(0)]  # PX4 serves a new transfer only from 0
+    for seq in range(3):
+        op.receive(Item(it[seq]))
+    assert op.state is OpState.DONE and op.error_restarts == 1
+
+
+def test_leftover_error_after_an_upload_does_not_end_the_read_back() -> None:
+    """ArduPilot answers items that arrive after its final ACK with ERROR."""
+    op = DownloadOp(timing=TIMING, clock=FakeClock(), after_upload=True)
+    op.start()
+    assert op.receive(Ack(1)) == []
+    assert op.receive(Count(1)) == [Request(0)]
+    assert op.state is OpState.RUNNING and op.leftover_acks == 1

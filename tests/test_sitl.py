@@ -133,7 +133,7 @@ class TestArduPilot:
 
     def test_download_returns_what_was_uploaded(self, ap: Sitl, tmp_path: Path) -> None:
         ok(run_cli("upload", write_plan(tmp_path, 20), ap.url, timeout=60))
-        out = ok(run_cli("download", ap.url, tmp_path / "down.plan", timeout=60))
+        out = ok(run_cli("download", ap.url, "-o", tmp_path / "down.plan", timeout=60))
         assert "downloaded 21 mission" in out
         got = read_mission_file(tmp_path / "down.plan", firmware="ardupilot")
         assert [it.command for it in got.items[1:3]] == [22, 16]
@@ -150,7 +150,7 @@ class TestArduPilot:
     def test_clear_clears_every_list(self, ap: Sitl, tmp_path: Path) -> None:
         ok(run_cli("plan", ORCHARD, "-o", tmp_path / "o.plan", "--upload", ap.url, timeout=90))
         ok(run_cli("clear", ap.url, timeout=60))
-        out = ok(run_cli("download", ap.url, tmp_path / "after.plan", timeout=60))
+        out = ok(run_cli("download", ap.url, "-o", tmp_path / "after.plan", timeout=60))
         assert "downloaded 0 mission, 0 fence, 0 rally" in out
 
     def test_lossy_link_uploads_verify(self, ap: Sitl, tmp_path: Path) -> None:
@@ -162,7 +162,8 @@ class TestArduPilot:
                 url = f"tcp:127.0.0.1:{relay.port}"
                 result = run_cli("upload", plan, url, timeout=200)
                 verified += result.returncode == 0 and "verified" in result.stdout
-                print(f"run {run}: exit {result.returncode} {result.stdout.strip()[-200:]}")
+                tail = (result.stdout + result.stderr).strip()[-300:]
+                print(f"run {run}: exit {result.returncode} {tail}")
                 print(relay.stats)
         print(f"ArduPilot lossy: {verified}/{LOSSY_RUNS} verified")
         assert verified == LOSSY_RUNS
@@ -229,7 +230,7 @@ class TestPx4:
 
     def test_download_returns_what_was_uploaded(self, px4: Sitl, tmp_path: Path) -> None:
         ok(run_cli("upload", write_plan(tmp_path, 20), px4.url, timeout=60))
-        out = ok(run_cli("download", px4.url, tmp_path / "down.plan", timeout=60))
+        out = ok(run_cli("download", px4.url, "-o", tmp_path / "down.plan", timeout=60))
         assert "downloaded 20 mission" in out
 
     def test_set_current(self, px4: Sitl, tmp_path: Path) -> None:
@@ -250,7 +251,7 @@ class TestPx4:
             for _ in range(3):  # PX4 may ACK a clear sent at once and keep the list
                 upload_mission(conn, mission, verify=False, statustext_window_s=0)
                 clear_mission(conn)
-        out = ok(run_cli("download", px4.url, tmp_path / "after.plan", timeout=60))
+        out = ok(run_cli("download", px4.url, "-o", tmp_path / "after.plan", timeout=60))
         assert "downloaded 0 mission, 0 fence, 0 rally" in out
 
     def test_lossy_link_uploads_verify(self, px4: Sitl, tmp_path: Path) -> None:
@@ -262,7 +263,8 @@ class TestPx4:
                 url = f"udpout:127.0.0.1:{relay.port}"
                 result = run_cli("upload", plan, url, timeout=200)
                 verified += result.returncode == 0 and "verified" in result.stdout
-                print(f"run {run}: exit {result.returncode} {result.stdout.strip()[-200:]}")
+                tail = (result.stdout + result.stderr).strip()[-300:]
+                print(f"run {run}: exit {result.returncode} {tail}")
                 print(relay.stats)
         print(f"PX4 lossy: {verified}/{LOSSY_RUNS} verified")
         assert verified == LOSSY_RUNS

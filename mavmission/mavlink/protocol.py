@@ -761,6 +761,7 @@ class DownloadOp(Operation):
 
     operation = "download"
     MAX_RESTARTS = 5
+    MAX_ERROR_RESTARTS = 30
 
     def __init__(
         self,
@@ -770,8 +771,15 @@ class DownloadOp(Operation):
         clock: Clock | None = None,
         resync: bool = False,
         after_upload: bool = False,
+        restart_on_error: bool = False,
     ) -> None:
         super().__init__(mission_type, timing=timing, clock=clock)
+        #: PX4 ends a download with MISSION_ACK ERROR ("Req. WP was unexpected") when a
+        #: request older than the one before its pointer arrives (a late duplicate or a
+        #: reordered packet) and then ignores the rest: restart at once, from seq 0 (PX4
+        #: serves a new transfer only from 0), up to MAX_ERROR_RESTARTS times.
+        self.restart_on_error = restart_on_error
+        self.error_restarts = 0
         self.count: int | None = None
         self.items: list[MissionItem] = []
         self.opaque_id = 0
@@ -813,6 +821,18 @@ class DownloadOp(Operation):
             and self._matches(msg.mission_type)
             and msg.result not in (ACCEPTED, INVALID_SEQUENCE)  # leftovers of an upload
         ):
+            if (
+                self.restart_on_error
+                and msg.result == ERROR
+                and self.count is not None
+                and not self._restarting
+                and self.error_restarts < self.MAX_ERROR_RESTARTS
+            ):
+                self.error_restarts += 1
+                self._restarting = True
+                self._behind = None
+                self._sent(first=False)
+                return [RequestList(self.mission_type)]
             if self.after_upload and msg.result == ERROR:
                 self.leftover_acks += 1
                 return []

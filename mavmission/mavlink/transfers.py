@@ -163,7 +163,16 @@ def _download_list(
     # A vehicle that is neither PX4 nor ArduPilot (MAVSDK's server says GENERIC) gets the
     # pointer resync of DownloadOp; PX4 would abort on it, ArduPilot serves any seq.
     resync = conn.autopilot not in (MAV_AUTOPILOT_PX4, MAV_AUTOPILOT_ARDUPILOTMEGA)
-    op = DownloadOp(mission_type, timing=timing, resync=resync, after_upload=after_upload)
+    px4 = conn.autopilot == MAV_AUTOPILOT_PX4
+    if px4:
+        timing = _floor(timing, PX4_DOWNLOAD_RTO_MIN_S)
+    op = DownloadOp(
+        mission_type,
+        timing=timing,
+        resync=resync,
+        after_upload=after_upload,
+        restart_on_error=px4,
+    )
     conn.run(op, phase=phase, progress=progress)
     return op.items
 
@@ -225,17 +234,24 @@ _PX4_REREADS = 4
 _PX4_REREAD_S = 0.3
 
 
+#: PX4 aborts a download when a request older than the one before its pointer arrives. A
+#: request we resend before the vehicle got our first copy (held up on the link, e.g. by
+#: reordering) arrives late and aborts it: so the download's retransmission timeout on PX4
+#: stays above such holds (the relay of the SITL tests holds up to 50 ms).
+PX4_DOWNLOAD_RTO_MIN_S = 0.06
+
+
+def _floor(timing: Timing | None, rto_min_s: float) -> Timing:
+    base = timing or Timing()
+    if base.rto_min_s >= rto_min_s:
+        return base
+    return replace(base, rto_min_s=rto_min_s, rto_max_s=max(base.rto_max_s, rto_min_s))
+
+
 def _timing_for(conn: Connection, timing: Timing | None) -> Timing | None:
     if conn.firmware != "ardupilot":
         return timing
-    base = timing or Timing()
-    if base.rto_min_s >= ARDUPILOT_RTO_MIN_S:
-        return base
-    return replace(
-        base,
-        rto_min_s=ARDUPILOT_RTO_MIN_S,
-        rto_max_s=max(base.rto_max_s, ARDUPILOT_RTO_MIN_S),
-    )
+    return _floor(timing, ARDUPILOT_RTO_MIN_S)
 
 
 def _upload_list(
