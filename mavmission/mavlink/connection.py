@@ -80,6 +80,7 @@ MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_PX4 = 12
+MAV_STATE_BOOT = 1
 MAV_STATE_ACTIVE = 4
 IFLAG_SIGNED = 0x01
 
@@ -157,6 +158,8 @@ class Connection:
         self.vehicle_component = 0
         self.autopilot = MAV_AUTOPILOT_INVALID
         self.vehicle_signs = False
+        #: MAV_STATE of the vehicle's last HEARTBEAT (ArduPilot says BOOT while starting).
+        self.system_status = 0
         self.statustext: list[str] = []
         self.rejected_unsigned = 0
         self.dropped = 0  # garbage, truncated frames, messages not meant for us
@@ -513,6 +516,9 @@ class Connection:
             )
         if kind == "MISSION_CURRENT":
             return Current(int(raw.seq))
+        if kind == "HEARTBEAT":
+            self.system_status = int(raw.system_status)
+            return None
         if kind == "STATUSTEXT":
             text = raw.text
             if isinstance(text, bytes):
@@ -557,6 +563,7 @@ class Connection:
             self.vehicle_component = compid
             self.target_component = compid if target_component is None else target_component
             self.autopilot = int(raw.autopilot)
+            self.system_status = int(raw.system_status)
             self.vehicle_signs = bool(raw.get_header().incompat_flags & IFLAG_SIGNED)
             return
         raise HeartbeatTimeout(self._heartbeat_error(timeout_s, target_system))

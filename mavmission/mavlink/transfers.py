@@ -20,6 +20,7 @@ from mavmission.errors import (
 from mavmission.mavlink.connection import (
     MAV_AUTOPILOT_ARDUPILOTMEGA,
     MAV_AUTOPILOT_PX4,
+    MAV_STATE_BOOT,
     Connection,
     ProgressCallback,
     enum_name,
@@ -290,15 +291,18 @@ def _upload_list(
             conn.pump(_REASON_S)
             said = conn.statustext[first_text:]
             waited = time.monotonic() - t0
-            if any(_NOT_READY in t for t in said) and waited < BOOT_WAIT_S:
+            # The STATUSTEXT may be lost on a lossy link; ArduPilot's heartbeat then still
+            # says BOOT (until ~0.3 s after it starts serving).
+            booting = any(_NOT_READY in t for t in said) or conn.system_status == MAV_STATE_BOOT
+            if booting and waited < BOOT_WAIT_S:
                 if not any("still starting" in n for n in notes):
                     notes.append(
-                        f'the vehicle was still starting (it answered NO_SPACE, "{_NOT_READY}"); '
-                        "waited for it and retried"
+                        "the vehicle was still starting (it answered NO_SPACE while booting, "
+                        f'"{_NOT_READY}"); waited for it and retried'
                     )
                 conn.pump(_BOOT_RETRY_S)
                 continue
-            if any(_NOT_READY in t for t in said):
+            if booting:
                 raise MissionRejected(
                     exc.result,
                     f"upload failed: the vehicle still refused the {name} list after "
