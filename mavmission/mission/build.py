@@ -524,9 +524,21 @@ def _exclusion_rings(
                 f"(first: {unfenced[0]}); raise the safety margin to fence them"
             )
     track = shapely.LineString([p[:2] for p in points])
+    # Only zones whose boxes a leg's box meets can be crossed (an STRtree query per leg).
+    boxes = [
+        shapely.box(
+            min(v[0] for v in z.ring),
+            min(v[1] for v in z.ring),
+            max(v[0] for v in z.ring),
+            max(v[1] for v in z.ring),
+        )
+        for z in zones
+    ]
+    legs = [shapely.LineString([a[:2], b[:2]]) for a, b in itertools.pairwise(points)]
+    near = set(shapely.STRtree(boxes).query(legs)[1].tolist()) if boxes else set()
     rings = []
-    for zone in zones:
-        if shapely.Polygon(zone.ring).buffer(-1e-6).intersects(track):
+    for k, zone in enumerate(zones):
+        if k in near and shapely.Polygon(zone.ring).buffer(-1e-6).intersects(track):
             warnings.append(
                 f"the planned path crosses the fence polygon of {zone.labels[0]}; left out of "
                 "the geofence so the vehicle does not breach it on its own route"

@@ -27,6 +27,8 @@ from dataclasses import dataclass
 import shapely
 from shapely.geometry.base import BaseGeometry
 
+from mavmission.world.obstacles import signed_area
+
 __all__ = ["FenceZone", "Shape", "corridor_ring", "exact_zone", "simplify_zones"]
 
 Vertex = tuple[float, float]
@@ -130,6 +132,11 @@ def simplify_zones(shapes: Sequence[Shape], inflation: float) -> list[FenceZone]
                 zones.append(FenceZone(_ring(best), tuple(shapes[i][2] for i in group)))
                 continue
         for i in group:
+            if shapes[i][1] <= 0 and len(shapes[i][0]) <= 4 and _convex(shapes[i][0]):
+                # Nothing beats a convex quadrilateral or triangle: its hull is itself, and
+                # growing then simplifying gives a quadrilateral again.
+                zones.extend(exact_zone(shapes[i], inflation))
+                continue
             own = _best(cores[i], limits[i], inflation, [(raws[i], shapes[i][1])])
             if own is None:
                 zones.extend(exact_zone(shapes[i], inflation))
@@ -142,10 +149,13 @@ def exact_zone(shape: Shape, inflation: float) -> list[FenceZone]:
     """The unsimplified zone: the polygon as drawn, or a corridor's tight circumscribing
     polygon; empty when a corridor has too little inflation for any."""
     points, radius, label = shape
-    if radius <= 0:
-        return [FenceZone(_ring(shapely.Polygon(points)), (label,))]
-    ring = corridor_ring(points, radius, inflation)
-    return [] if ring is None else [FenceZone(ring, (label,))]
+    if radius <= 0:  # map polygons are validated counter-clockwise already
+        ring = tuple((float(x), float(y)) for x, y in points)
+        if signed_area(ring) < 0:
+            ring = ring[::-1]
+        return [FenceZone(ring, (label,))]
+    body = corridor_ring(points, radius, inflation)
+    return [] if body is None else [FenceZone(body, (label,))]
 
 
 def _overlapping(shapes: Sequence[BaseGeometry]) -> list[list[int]]:
@@ -168,6 +178,17 @@ def _overlapping(shapes: Sequence[BaseGeometry]) -> list[list[int]]:
     for i in range(len(shapes)):
         groups.setdefault(find(i), []).append(i)
     return list(groups.values())
+
+
+def _convex(ring: Sequence[Vertex]) -> bool:
+    """Whether every turn of the ring goes the same way (collinear turns allowed)."""
+    n = len(ring)
+    turns = [
+        (ring[(k + 1) % n][0] - ring[k][0]) * (ring[(k + 2) % n][1] - ring[(k + 1) % n][1])
+        - (ring[(k + 1) % n][1] - ring[k][1]) * (ring[(k + 2) % n][0] - ring[(k + 1) % n][0])
+        for k in range(n)
+    ]
+    return all(t >= 0 for t in turns) or all(t <= 0 for t in turns)
 
 
 def _vertices(geom: shapely.Polygon) -> int:
