@@ -31,7 +31,8 @@ from tests.routekit import (
     nav,
 )
 
-GOLDEN = Path(__file__).resolve().parent / "golden" / "routes"
+ROOT_TESTS = Path(__file__).resolve().parent
+GOLDEN = ROOT_TESTS / "golden" / "routes"
 MAP = """
 version: 1
 origin: {lat: 47.397742, lon: 8.545594, alt: 488.0}
@@ -96,6 +97,7 @@ def test_every_example_mission_reroutes_and_keeps_every_item(
     out.write_text(render_mission(out, result.mission))
     back = read_mission_file(out, firmware=mission.firmware)
     assert check_mission(back, world).ok
+    assert reroute_mission(back, world).changed == ()  # nothing left to reroute
     spec = load_map(EXAMPLES / obstacles)
     assert independent_crossings(back, _heightless(spec)) == []
 
@@ -286,17 +288,17 @@ def test_cli_reroute_bad_input_is_exit_2_and_nothing_written(
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_complex_item_is_refused_clearly_never_dropped(
+def test_a_complex_item_without_waypoints_is_refused_clearly_never_dropped(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    doc = json.loads((EXAMPLES / "zurich-inspection.plan").read_text())
-    doc["mission"]["items"].insert(2, {"type": "ComplexItem", "complexItemType": "survey"})
-    src = tmp_path / "survey.plan"
-    src.write_text(json.dumps(doc))
+    """A structure scan stores no waypoints (QGroundControl generates them): refused, with
+    what to do, and nothing written."""
+    src = ROOT_TESTS / "corpus" / "mavsdk" / "qgroundcontrol_sample_with_structured_scan.plan"
     out = tmp_path / "out.plan"
     args = ["reroute", str(src), "--obstacles", str(EXAMPLES / "zurich.yaml"), "-o", str(out)]
     assert cli.main(args) == 2
-    assert "complex item 'survey'" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "complex item 'StructureScan' stores no waypoints" in err and "Traceback" not in err
     assert not out.exists()
 
 
@@ -353,5 +355,54 @@ def test_reroute_around_polygons_and_corridors_from_a_map() -> None:
         corridor_widths=[line.radius + spec.inflation],
     ).ok
     kept_in_order(mission, result.mission)
+    back = from_plan(render_mission("x.plan", result.mission), "x.plan")
+    assert check_mission(back, world).ok
+
+
+def test_a_rerouted_plan_passes_check_against_its_own_geofence(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--fence writes the obstacles as exclusion circles; read back through the .plan
+    geofence importer (no map: around the mission's home), they are clear of every leg."""
+    out = tmp_path / "fenced.plan"
+    args = ["reroute", str(EXAMPLES / "zurich-inspection.plan")]
+    args += ["--obstacles", str(EXAMPLES / "zurich.yaml"), "-o", str(out), "--fence"]
+    assert cli.main(args) == 0
+    capsys.readouterr()
+    assert cli.main(["check", str(out), "--obstacles", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["obstacle_count"] == 5 and doc["origin"]["from"] == "the mission's home"
+    assert (
+        cli.main(["check", str(EXAMPLES / "zurich-inspection.plan"), "--obstacles", str(out)]) == 3
+    )
+
+
+def test_a_survey_is_rerouted_through_its_generated_waypoints(tmp_path: Path) -> None:
+    """QGroundControl's sample survey (MAVSDK's test file), expanded by the reader into its
+    stored waypoints; a mast on one survey line is passed around inside the survey."""
+    import pymap3d
+
+    source = ROOT_TESTS / "corpus" / "mavsdk" / "qgroundcontrol_sample_with_survey.plan"
+    mission = read_mission_file(source)
+    (survey,) = mission.complex_items
+    assert mission.home is not None
+    lat, lon, alt = mission.home
+    # The survey line from seq 3 to seq 5 runs along latitude 47.3977060.
+    e, n, _ = pymap3d.geodetic2enu(47.3977060, 8.5460, alt, lat, lon, alt)
+    obstacles = tmp_path / "mast.yaml"
+    obstacles.write_text(
+        f"version: 1\norigin: {{lat: {lat}, lon: {lon}, alt: {alt}}}\nstart: [0, 0]\n"
+        f"goal: [1, 1]\naltitude: 50\nobstacles:\n"
+        f"  - {{center: [{e:.3f}, {n:.3f}], radius: 4, name: mast}}\n"
+    )
+    world = read_obstacles([obstacles], mission)
+    result = reroute_mission(mission, world)
+    (changed,) = result.changed
+    assert (changed.leg.a.seq, changed.leg.b.seq) == (3, 5)
+    kept_in_order(mission, result.mission)
+    (moved,) = result.mission.complex_items
+    assert moved.kind == survey.kind and moved.first_seq == survey.first_seq
+    assert moved.last_seq == survey.last_seq + changed.added
+    assert all(moved.first_seq < s <= moved.last_seq for s in changed.added_seqs)
     back = from_plan(render_mission("x.plan", result.mission), "x.plan")
     assert check_mission(back, world).ok
