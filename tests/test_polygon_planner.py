@@ -129,3 +129,27 @@ def test_low_buildings_do_not_block_at_flight_altitude() -> None:
     p = problem(body)
     assert not p.polygons and p.dropped.startswith("1 obstacle lower")
     assert plan(p).turns == 0
+
+
+def test_the_grid_fallback_finds_a_valid_path_through_free_cells() -> None:
+    from mavmission.planning.polyplan import _grid_path
+
+    body = (
+        "obstacles:\n"
+        "  - {polygon: [[2, -6], [6, -6], [6, 6], [2, 6], [2, 5], [5, 5], [5, -5], [2, -5]]}\n"
+        + SQUARE
+    )
+    p = problem(body, start="[-9, 0.3]", goal="[9, 0]")
+    world = PolyWorld(p)
+    path = _grid_path(world, np.asarray(p.start), np.asarray(p.goal), cells=200)
+    assert path is not None and p.check([tuple(q) for q in path]).ok
+    # A goal sealed inside the walls has no free-cell path.
+    sealed = problem(
+        "obstacles:\n  - {polygon: [[2, -6], [6, -6], [6, 6], [2, 6]]}\n"
+        "  - {polygon: [[9, -6], [12, -6], [12, 6], [9, 6]]}\n"
+        "  - {polygon: [[5, 5], [10, 5], [10, 6], [5, 6]]}\n"
+        "  - {polygon: [[5, -6], [10, -6], [10, -5], [5, -5]]}\n",
+        start="[-9, 0.3]",
+        goal="[7.5, 0]",
+    )
+    assert _grid_path(PolyWorld(sealed), np.asarray(sealed.start), np.asarray(sealed.goal)) is None

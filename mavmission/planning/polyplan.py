@@ -136,8 +136,9 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
     vis = np.unique(np.concatenate([seen_s, seen_g]))
     detour = np.hypot(*(world.dc[vis] - start).T) + np.hypot(*(world.dc[vis] - goal).T)
     visible = vis[np.argsort(detour, kind="stable")[:VISIBLE_SOURCES]]
-    for _round in range(2):
-        if time.monotonic() > deadline:
+    grid_tried = False
+    for _round in range(3):
+        if time.monotonic() > deadline or (_round == 2 and not grid_tried):
             break
         sources = _sources(world, guides, seen, big)
         if not _round:
@@ -158,7 +159,15 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
         path = lane_search(lines, start, goal, tc, best_cost)
         lap("lanes")
         if path is None or not world.path_free(path):
-            break
+            if best is not None or grid_tried:
+                break
+            # No line route and no fallback yet: a path through entirely free grid cells,
+            # string-pulled, becomes the path and the next round's guide.
+            grid_tried = True
+            path = _grid_path(world, start, goal)
+            lap("grid")
+            if path is None:
+                break
         path = _polish(path, world, tc, deadline)
         lap("polish")
         c = _cost(path, tc)
@@ -334,6 +343,88 @@ def _in_cone(world: PolyWorld, j: Vec, th: Vec) -> Vec:
     span = world.dspan[j]
     rel = np.mod(th - world.dphi[j], 2 * math.pi)
     return np.asarray((span >= 2 * math.pi - 1e-12) | (rel <= span + 1e-9))
+
+
+def _grid_path(world: PolyWorld, start: Vec, goal: Vec, cells: int = 600) -> list[Vec] | None:
+    """A path through grid cells that lie entirely in free space, or None.
+
+    A cell is free when its centre keeps the planning radius plus half the cell diagonal from
+    every capsule, so the segment between the centres of two 8-adjacent free cells is free.
+    Cells inside a polygon are never reached (their border cells are not free). The cell
+    path is shortened by dropping vertices whose neighbours see each other."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    lo, hi = world.search_lo, world.search_hi
+    cs = float(max(hi - lo)) / cells
+    nx, ny = (np.ceil((hi - lo) / cs).astype(int) + 1).tolist()
+    blocked = np.zeros((nx, ny), bool)
+    hd = cs * math.sqrt(0.5)
+    if world.n:
+        reach = world.rho + hd
+        c0 = np.clip(np.floor((np.minimum(world.a, world.b) - reach[:, None] - lo) / cs), 0, None)
+        c1 = np.ceil((np.maximum(world.a, world.b) + reach[:, None] - lo) / cs)
+        c0 = c0.astype(int)
+        c1 = np.minimum(c1.astype(int), [nx - 1, ny - 1])
+        wx = np.maximum(c1[:, 0] - c0[:, 0] + 1, 0)
+        wy = np.maximum(c1[:, 1] - c0[:, 1] + 1, 0)
+        cnt = wx * wy
+        cap = np.repeat(np.arange(world.n), cnt)
+        off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        gx = c0[cap, 0] + off // wy[cap]
+        gy = c0[cap, 1] + off % wy[cap]
+        pts = np.stack([lo[0] + gx * cs, lo[1] + gy * cs], axis=1)
+        a, e, ln = world.a[cap], world.e[cap], world.length[cap]
+        t = np.clip(((pts - a) * e).sum(axis=1), 0.0, ln)
+        dist = np.hypot(*(pts - (a + t[:, None] * e)).T)
+        hit = dist < reach[cap]
+        blocked[gx[hit], gy[hit]] = True
+    gx, gy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    centres = np.stack([lo[0] + gx.ravel() * cs, lo[1] + gy.ravel() * cs], axis=1)
+    blocked |= ~world.in_box_many(centres).reshape(nx, ny)
+    ids = np.arange(nx * ny).reshape(nx, ny)
+    rows, cols, wts = [], [], []
+    for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        sa = ids[max(0, -dx) : nx - max(0, dx), max(0, -dy) : ny - max(0, dy)]
+        sb = ids[max(0, -dx) + dx : nx - max(0, dx) + dx, max(0, -dy) + dy : ny - max(0, dy) + dy]
+        ok = ~blocked.ravel()[sa.ravel()] & ~blocked.ravel()[sb.ravel()]
+        rows.append(sa.ravel()[ok])
+        cols.append(sb.ravel()[ok])
+        wts.append(np.full(int(ok.sum()), cs * math.hypot(dx, dy)))
+    graph = coo_matrix(
+        (np.concatenate(wts), (np.concatenate(rows), np.concatenate(cols))), shape=(nx * ny,) * 2
+    ).tocsr()
+    free_ids = np.nonzero(~blocked.ravel())[0]
+    if not len(free_ids):
+        return None
+
+    def entry(p: Vec) -> int:
+        """The nearest free cell centre that ``p`` sees."""
+        d = np.hypot(*(centres[free_ids] - p).T)
+        near = free_ids[np.argsort(d)[:64]]
+        ok = world.segments_free(np.repeat(p[None, :], len(near), axis=0), centres[near])
+        return int(near[np.argmax(ok)]) if ok.any() else -1
+
+    s_id, g_id = entry(start), entry(goal)
+    if s_id < 0 or g_id < 0:
+        return None
+    dist_, pred = dijkstra(graph, directed=False, indices=s_id, return_predecessors=True)
+    if not np.isfinite(dist_[g_id]):
+        return None
+    chain = [g_id]
+    while chain[-1] != s_id:
+        chain.append(int(pred[chain[-1]]))
+    pts = np.vstack([start, centres[chain[::-1]], goal])
+    # Greedy string pulling: from each kept point jump to the farthest point it sees.
+    path = [pts[0]]
+    i = 0
+    while i < len(pts) - 1:
+        cand = np.arange(i + 1, min(len(pts), i + 1 + 512))
+        ok = world.segments_free(np.repeat(pts[i][None, :], len(cand), axis=0), pts[cand])
+        j = int(cand[np.nonzero(ok)[0].max()]) if ok.any() else i + 1
+        path.append(pts[j])
+        i = j
+    return path if world.path_free(path) else None
 
 
 def _circumscribed(world: PolyWorld, pts: list[Vec], contacts: list[int]) -> list[Vec] | None:
