@@ -32,13 +32,12 @@ FILES = sorted(
 
 #: Files that cannot be flown (or read) as written, and the reason the message must give.
 REFUSED = {
-    "handwritten/legacy-qgc.fence": r"unknown mission file type '.fence'",
     "handwritten/plan-crlf-generic-firmware.plan": r"neither PX4 \(12\) nor ArduPilot .*--firmware",
     "handwritten/plan-int-autocontinue.plan": r"autoContinue: expected true or false",
     "handwritten/plan-missing-rallypoints.plan": r"rallyPoints: required key is missing",
     "handwritten/python-nan-literal.plan": r"NaN is not valid JSON .* write null",
     "handwritten/survey-without-items.plan": (
-        r"Items: the survey stores no waypoints .* open the plan in QGroundControl"
+        r"Items: complex item 'survey' stores no waypoints .* open the plan in QGroundControl"
     ),
     "mavsdk/qgroundcontrol_sample_with_structured_scan.plan": (
         r"'StructureScan' stores no waypoints: QGroundControl generates them .*mavmission download"
@@ -331,7 +330,7 @@ def test_a_survey_shifts_with_the_flavour() -> None:
 def test_version_1_fence_and_rally_are_read() -> None:
     m = _read("handwritten/plan-v1-geofence-rally.plan")
     assert [it.command for it in m.fence] == [5001] * 4 + [5000]
-    assert math.isnan(m.fence[-1].z)  # a version-1 return point has no altitude
+    assert m.fence[-1].z == 0  # a version-1 return point has no altitude
     assert [(it.command, it.z) for it in m.rally] == [(5100, 30)]
     assert sum("version 1" in w for w in m.warnings) == 2
     empty = _read("qgroundcontrol/SectionTest.plan")
@@ -366,6 +365,14 @@ def test_rally_points_version_3_keep_their_frame() -> None:
     }
     m = from_plan(json.dumps(doc), "r.plan")
     assert [(it.frame, it.z) for it in m.rally] == [(5, 500), (6, 30)]
+
+
+def test_an_old_standalone_fence_file_is_a_fence(tmp_path: Path) -> None:
+    m = _read("handwritten/legacy-qgc.fence")
+    assert m.items == () and [it.command for it in m.fence] == [5001] * 3 + [5000]
+    assert any("FENCE_ACTION, FENCE_MAXALT) are vehicle parameters" in w for w in m.warnings)
+    with pytest.raises(MissionFileError, match=r"name the output .plan"):
+        render_mission(tmp_path / "x.fence", m)
 
 
 def test_legacy_items_and_mission_files_are_read(tmp_path: Path) -> None:
@@ -439,3 +446,35 @@ def test_mission_frame_params_5_and_6_survive_file_conversion() -> None:
     back = from_wpl(to_wpl(from_plan(to_plan(m), "p.plan")), "w.waypoints")
     assert back.items[2].file_xy == (12.5, -3.25)
     assert back.items[2].same_as(mount)
+
+
+def test_check_treats_pending_terrain_altitudes_and_unknown_homes_as_unknown(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    site = str(CORPUS.parent.parent / "missions" / "routes" / "zurich.yaml")
+    plan = CORPUS / "qgroundcontrol/PX4SITL-PX4-MultiRotor.plan"
+    assert main(["check", str(plan), "--obstacles", site]) == 0
+    assert "items [5, 7] fly terrain-relative altitudes" in capsys.readouterr().err
+    wpl = CORPUS / "ardupilot-shape/home-frame3-comments.txt"
+    assert main(["check", str(wpl), "--obstacles", site]) == 0
+    assert "the home altitude is unknown" in capsys.readouterr().err
+
+
+def test_uploading_a_fence_file_sets_the_fence_and_leaves_the_mission_alone(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from mavmission.mavlink.connection import connect
+    from mavmission.mavlink.fake import spawn_fake_autopilot
+    from mavmission.mavlink.transfers import download_mission
+
+    mission_file = CORPUS / "ardupilot-shape/seq-gap.txt"
+    fence_file = CORPUS / "ardupilot-shape/fence-list.txt"
+    with spawn_fake_autopilot("udpin:127.0.0.1:0", "--flavour", "ardupilot", timeout_s=60) as fake:
+        for path in (mission_file, fence_file):
+            args = ["upload", str(path), fake.url_for_client, "--timeout", "5"]
+            assert main(args) == 0, capsys.readouterr().err
+        assert "uploaded 10 fence items" in capsys.readouterr().out
+        with connect(fake.url_for_client) as conn:
+            held = download_mission(conn)
+    assert [it.command for it in held.items[1:]] == [22, 19, 16, 177, 21]
+    assert [it.command for it in held.fence] == [5001] * 5 + [5002] * 4 + [5004]

@@ -79,7 +79,7 @@ BAD_PLANS: dict[str, tuple[str, str]] = {
     ),
     "complex item": (
         _edit(lambda d: _items(d).append({"type": "ComplexItem", "complexItemType": "survey"})),
-        r"TransectStyleComplexItem.Items: the survey stores no waypoints",
+        r"TransectStyleComplexItem.Items: complex item 'survey' stores no waypoints",
     ),
     "partial altitude trio": (
         _edit(lambda d: _items(d)[0].pop("AMSLAltAboveTerrain")),

@@ -31,7 +31,7 @@ def _table(title: str, items: tuple[MissionItem, ...]) -> Table:
     for it in items:
         if it.frame in GLOBAL_FRAMES:
             lat, lon = f"{e7_to_deg(it.x):.7f}", f"{e7_to_deg(it.y):.7f}"
-            alt = f"{it.z:.2f}"
+            alt = "unknown" if math.isnan(it.z) else f"{it.z:.2f}"
             if it.above_terrain is not None:
                 # QGroundControl's "calculated above terrain": AMSL once computed.
                 computed = "not computed" if math.isnan(it.z) else alt

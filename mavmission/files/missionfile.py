@@ -34,8 +34,8 @@ __all__ = [
 ]
 
 PLAN_SUFFIXES = (".plan",)
-#: QGroundControl 3.0's JSON missions: read (as a .plan), never written.
-LEGACY_PLAN_SUFFIXES = (".mission",)
+#: QGroundControl 3.x's JSON missions and fences: read (as a .plan), never written.
+LEGACY_PLAN_SUFFIXES = (".mission", ".fence")
 WPL_SUFFIXES = (".waypoints", ".wpl", ".txt")
 #: Refuse mission files larger than this before reading them.
 MAX_MISSION_BYTES = 50 * 1024 * 1024
@@ -44,7 +44,8 @@ MAX_MISSION_BYTES = 50 * 1024 * 1024
 def file_kind(path: str | os.PathLike[str], *, writing: bool = False) -> str:
     """``"plan"`` or ``"wpl"`` from the suffix; :class:`MissionFileError` for anything else.
 
-    ``.mission`` (QGroundControl 3.0) reads as a .plan; mavmission does not write it.
+    ``.mission`` and ``.fence`` (QGroundControl 3.x) read as a .plan; mavmission does not
+    write them.
     """
     suffix = Path(path).suffix.lower()
     if suffix in PLAN_SUFFIXES:
@@ -55,8 +56,8 @@ def file_kind(path: str | os.PathLike[str], *, writing: bool = False) -> str:
         if not writing:
             return "plan"
         raise MissionFileError(
-            f"{os.fspath(path)}: mavmission reads QGroundControl's old .mission files but "
-            "writes .plan (which QGroundControl reads); name the output .plan"
+            f"{os.fspath(path)}: mavmission reads QGroundControl's old .mission and .fence "
+            "files but writes .plan (which QGroundControl reads); name the output .plan"
         )
     known = PLAN_SUFFIXES + WPL_SUFFIXES + LEGACY_PLAN_SUFFIXES
     raise MissionFileError(

@@ -344,6 +344,8 @@ def from_plan(text: str, source: str = "<plan>", *, firmware: str | None = None)
             False,
         )
     warnings: list[str] = []
+    if isinstance(data, dict) and data.get("fileType") == "GeoFence":
+        return _fence_file(r, data, firmware or "ardupilot", warnings)
     if isinstance(data, dict) and "fileType" not in data and "items" in data:
         # QGroundControl 3.0's .mission: the mission section is the whole file (its
         # MissionController::_loadItemsFromJson converts it the same way).
@@ -472,6 +474,23 @@ def from_plan(text: str, source: str = "<plan>", *, firmware: str | None = None)
     return replace(mission, warnings=(*warnings, *flavour_warnings(mission)))
 
 
+def _fence_file(r: _Reader, data: dict[str, Any], firmware: str, warnings: list[str]) -> Mission:
+    """QGroundControl 3.x's standalone ``.fence``: a version-1 fence plus the FENCE_*
+    parameters it set on the vehicle."""
+    r.integer(r.obj(data, "", ("version",))["version"], "version", 1)
+    fence = _read_fence_v1(r, data, warnings)
+    params = data.get("parameters")
+    if isinstance(params, list) and params:
+        names = [p.get("name") for p in params if isinstance(p, dict)]
+        shown = ", ".join(str(n) for n in names[:6]) + (" ..." if len(names) > 6 else "")
+        warnings.append(
+            f"{r.source}: parameters ({shown}) are vehicle parameters, not fence items; "
+            "they were not read: set them on the vehicle"
+        )
+    warnings[:] = [w.replace("geoFence: ", "") for w in warnings]
+    return Mission(firmware=firmware, fence=fence, warnings=tuple(warnings))
+
+
 def _section(
     r: _Reader,
     reader: Callable[[_Reader, Any, list[str]], tuple[MissionItem, ...]],
@@ -528,9 +547,9 @@ def _expand(r: _Reader, raw: Any, where: str) -> _Expanded:
     if not isinstance(stored, list) or not stored:
         r.fail(
             f"{inner_where}.Items",
-            f"the {kind} stores no waypoints (QGroundControl refuses such a file too: "
-            "'required keys are missing: Items'); open the plan in QGroundControl, let it "
-            "generate the survey, and save it again",
+            f"complex item {kind!r} stores no waypoints (QGroundControl refuses such a "
+            "file too: 'required keys are missing: Items'); open the plan in "
+            "QGroundControl, let it generate the survey, and save it again",
             None,
             False,
         )
@@ -775,10 +794,17 @@ def _breach_return(r: _Reader, raw: Any, lengths: tuple[int, ...]) -> MissionIte
         command=MavCmd.NAV_FENCE_RETURN_POINT,
         x=r.lat(b[0], "geoFence.breachReturn[0]"),
         y=r.lon(b[1], "geoFence.breachReturn[1]"),
-        # Version 1 stored no altitude: unknown (NaN), as QGroundControl loads null.
-        z=r.num(b[2], "geoFence.breachReturn[2]", null_ok=True) if len(b) == 3 else math.nan,
+        # Version 1 stored no altitude: 0 m above home, the altitude pymavlink gives the
+        # return point of a legacy fence list (a null altitude is read the same way).
+        z=_zero_if_nan(r.num(b[2], "geoFence.breachReturn[2]", null_ok=True))
+        if len(b) == 3
+        else 0.0,
         mission_type=MissionType.FENCE,
     )
+
+
+def _zero_if_nan(value: float) -> float:
+    return 0.0 if math.isnan(value) else value
 
 
 def _read_fence_v1(r: _Reader, g: dict[str, Any], warnings: list[str]) -> tuple[MissionItem, ...]:

@@ -119,7 +119,10 @@ def compare_lists(
 
 
 def _lists_of(mission: Mission) -> list[tuple[int, tuple[MissionItem, ...]]]:
-    out: list[tuple[int, tuple[MissionItem, ...]]] = [(MissionType.MISSION, mission.items)]
+    out: list[tuple[int, tuple[MissionItem, ...]]] = []
+    if mission.items or not (mission.fence or mission.rally):
+        # A fence or rally file on its own (MAVProxy's `fence list`) leaves the mission alone.
+        out.append((MissionType.MISSION, mission.items))
     if mission.fence:
         out.append((MissionType.FENCE, mission.fence))
     if mission.rally:
@@ -188,9 +191,10 @@ def upload_mission(
 ) -> UploadReport:
     """Upload the mission list (and fence and rally, if any), then verify by read-back.
 
-    The mission list is always sent (an empty one clears the vehicle's); empty fence and
-    rally lists are left alone. When the final ACK is lost the list is downloaded and
-    compared even with ``verify=False``: that read-back alone decides success.
+    The mission list is sent (an empty one clears the vehicle's) unless the mission is only
+    a fence or rally list; empty fence and rally lists are left alone. When the final ACK
+    is lost the list is downloaded and compared even with ``verify=False``: that read-back
+    alone decides success.
     """
     start = time.monotonic()
     first_text = len(conn.statustext)

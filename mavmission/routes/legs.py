@@ -18,6 +18,7 @@ takeoffs and landings are columns down to the ground. An item at latitude and lo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from mavmission.errors import InputError
@@ -170,7 +171,7 @@ def mission_legs(mission: Mission, origin: Origin) -> MissionLegs:
         stop = _stop(index, item, origin, home_amsl, previous, home)
         if stop is None:
             continue
-        if item.frame in _TERRAIN:
+        if item.frame in _TERRAIN or item.above_terrain is not None:
             terrain.append(item.seq)
         if stop.implied:
             zeros.append(item.seq)
@@ -198,6 +199,12 @@ def _home(
     """Home's AMSL altitude (for relative frames) and its latitude/longitude, if known."""
     if mission.home is not None:
         lat, lon, alt = mission.home
+        if math.isnan(alt):  # a file's home of unknown altitude (e.g. a frame-3 WPL home row)
+            notes.append(
+                "the home altitude is unknown: relative altitudes are taken above the origin "
+                f"({origin.alt:g} m AMSL)"
+            )
+            return origin.alt, (lat, lon)
         return alt, (lat, lon)
     if mission.firmware == "ardupilot" and mission.items:
         it = mission.items[0]
@@ -244,6 +251,8 @@ def _stop(
 
 def height_above_origin(item: MissionItem, home_amsl: float, origin: Origin) -> float | None:
     """The item's altitude in metres above the origin; None for terrain (or no) frames."""
+    if math.isnan(item.z):  # QGC "calculated above terrain", not computed yet
+        return None
     if item.frame in _AMSL:
         return item.z - origin.alt
     if item.frame in _RELATIVE:
