@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import random
+import re
 import select
 import socket
 import threading
@@ -29,6 +30,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from mavmission.mavlink.frames import encode
 from mavmission.mavlink.vehicle import Vehicle, VehicleConfig
 
 VEHICLE_SYSID = 1
@@ -231,3 +233,56 @@ class HostileGcs:
         while not got and (left := end - time.monotonic()) > 0:
             got = self.receive(min(left, 0.2), kinds)
         return got
+
+
+#: Messages a ground station sends in the mission protocol, for :func:`random_frame`.
+GCS_MESSAGES = (
+    "mission_count", "mission_item_int", "mission_item", "mission_request_list",
+    "mission_request_int", "mission_request", "mission_ack", "mission_clear_all",
+    "mission_set_current", "command_long",
+)  # fmt: skip
+_SPECIAL_FLOATS = (float("nan"), float("inf"), -float("inf"), 0.0, 47.4, 300.0, 214.7483647)
+
+
+def _value(rng: random.Random, code: str) -> Any:
+    if code == "f":
+        if rng.random() < 0.5:
+            return rng.choice(_SPECIAL_FLOATS)
+        return struct_float(rng)
+    bits = {"i": 32, "H": 16, "B": 8}[code]
+    if rng.random() < 0.6:  # small values: valid seqs, counts, frames, types and ids
+        return rng.choice([0, 1, 2, 3, 5, 6, 16, 190, 245]) % (2**bits)
+    value = rng.getrandbits(bits)
+    return value - 2**31 if code == "i" and value >= 2**31 else value
+
+
+def struct_float(rng: random.Random) -> float:
+    """Any float32, NaN payloads and infinities included."""
+    import struct
+
+    return float(struct.unpack("<f", rng.getrandbits(32).to_bytes(4, "little"))[0])
+
+
+def random_frame(
+    rng: random.Random,
+    *,
+    sysid: int = 250,
+    compid: int = 190,
+    names: tuple[str, ...] = GCS_MESSAGES,
+) -> bytes:
+    """A mission-protocol frame with random field values (sometimes one byte changed
+    afterwards) and a valid CRC, so that it passes every parser."""
+    cls = getattr(mavlink2, f"MAVLink_{rng.choice(names)}_message")
+    values: list[Any] = []
+    for count, code in re.findall(r"(\d*)([a-zA-Z])", cls.unpacker.format.lstrip("<")):
+        if code == "s":
+            values.append(rng.randbytes(rng.randrange(int(count) + 1)))
+        else:
+            values += [_value(rng, code) for _ in range(int(count or 1))]
+    for k, name in enumerate(cls.ordered_fieldnames):  # mostly addressed to the vehicle
+        if name in ("target_system", "target_component") and rng.random() < 0.9:
+            values[k] = 1
+    payload = bytearray(cls.unpacker.pack(*values))
+    if rng.random() < 0.3:
+        payload[rng.randrange(len(payload))] = rng.randrange(256)
+    return encode(cls.id, cls.crc_extra, bytes(payload), rng.randrange(256), sysid, compid)

@@ -8,6 +8,8 @@ One test per class of issue 12. The hostile vehicle and ground station are in
 from __future__ import annotations
 
 import math
+import random
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -29,6 +31,7 @@ from tests.hostile import (
     HostileGcs,
     HostileVehicle,
     item_int_message,
+    random_frame,
 )
 from tests.mavgcs import waypoint
 
@@ -266,3 +269,31 @@ def test_a_handler_error_is_logged_and_dropped_not_fatal(caplog: pytest.LogCaptu
         assert fake.wait_for(lambda f: f.stats["handler_errors"] >= 1, timeout=5)
         assert fake.running and fake.error is None
     assert "a bug" in fake.last_handler_error
+
+
+@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+def test_the_fake_survives_a_hostile_ground_station_sending_random_mutated_frames(
+    flavour: str,
+) -> None:
+    """Seeded and bounded: 1500 random mission-protocol frames with valid CRCs, addressed
+    to the fake (the first of the issue's killers fell to such frames within seconds)."""
+    rng = random.Random(f"hostile-gcs/{flavour}")
+    with FakeAutopilot(flavour=flavour, timeout_s=60) as fake:
+        fake.start("udpin:127.0.0.1:0")
+        with HostileGcs(fake.port) as gcs:
+            for k in range(1500):
+                gcs.send_raw(random_frame(rng))
+                if k % 50 == 0:
+                    time.sleep(0.002)  # let it keep up; a flood is not the point
+            assert gcs.receive(2.0, ("HEARTBEAT",))  # still alive
+        assert fake.wait_for(lambda f: f.stats["packets_in"] >= 1000, timeout=10)
+        assert fake.running and fake.error is None
+        assert fake.stats["handler_errors"] == 0, fake.last_handler_error
+        for mission_type in MissionType:
+            for item in fake.stored(mission_type):
+                if item.frame in (0, 3, 5, 6, 10, 11):
+                    assert abs(item.x) <= 900_000_000 and math.isfinite(item.z)
+        items = mission(4)
+        with connect(fake.url_for_client, heartbeat_timeout_s=5) as conn:
+            upload_mission(conn, Mission(firmware=flavour, items=tuple(items)), timing=QUICK)
+        assert same(fake.stored(), items)
