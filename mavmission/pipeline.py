@@ -156,6 +156,7 @@ def run_job(
             options.plot_file,
             title=spec.name,
             raw_radii=problem.radii - spec.inflation,
+            via=spec.via,
             world=spec,
         )
         report.plot = os.fspath(options.plot_file)
