@@ -117,6 +117,7 @@ def main() -> None:
     ap.add_argument("--maps", type=int, default=40, help="maps to generate or take (40)")
     ap.add_argument("--trivial", type=int, default=200, help="straight-line maps (200)")
     ap.add_argument("--rounds", type=int, default=1, help="loop, w1, w2 repeated (1)")
+    ap.add_argument("--engine-only", action="store_true", help="only the engine-cost table")
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory(prefix="bench-batch-") as tmp_name:
@@ -137,7 +138,7 @@ def main() -> None:
 
         load0, ref0 = uptime(), reference(maps[0])
         rounds = []
-        for k in range(args.rounds):
+        for k in range(0 if args.engine_only else args.rounds):
             t_loop, r_loop = loop(maps, tmp / f"loop{k}")
             t_w1, r_w1 = batch([str(src), "--workers", "1"], tmp / f"w1-{k}")
             t_w2, r_w2 = batch([str(src), "--workers", "2"], tmp / f"w2-{k}")
@@ -146,10 +147,11 @@ def main() -> None:
         t_fixed, _ = batch([str(trivial / "line-0000.yaml"), "--workers", "1"], tmp / "f")
         t_t1, _ = batch([str(trivial), "--workers", "1"], tmp / "t1")
         t_t2, _ = batch([str(trivial), "--workers", "2"], tmp / "t2")
+        t_tl, _ = loop(sorted(trivial.glob("*.yaml")), tmp / "tl")
         load2 = uptime()
 
     n = len(maps)
-    ok = all(same(r[0][1], r[1][1]) and same(r[0][1], r[2][1]) for r in rounds)
+    ok = all(same(r[0][1], r[1][1]) and same(r[0][1], r[2][1]) for r in rounds) or not rounds
     print(
         f"{n} maps, {min(sizes)}-{max(sizes)} obstacles (median "
         f"{statistics.median(sizes):.0f}); load (1/5/15 min) before {load0}, after the "
@@ -179,6 +181,7 @@ def main() -> None:
     )
     print(f"| per map, {k} straight-line maps (5 circles), 1 worker | {1000 * e1:.1f} ms |")
     print(f"| per map, {k} straight-line maps (5 circles), 2 workers | {1000 * e2:.1f} ms |")
+    print(f"| per map, the same {k} maps, loop of in-process jobs | {1000 * t_tl / k:.1f} ms |")
 
 
 if __name__ == "__main__":
