@@ -54,9 +54,12 @@ def plot_plan(
     *,
     title: str | None = None,
     raw_radii: np.ndarray | None = None,
+    via: Sequence[Sequence[float]] = (),
     world: MapSpec | None = None,
 ) -> None:
     """Render ``problem`` and ``result`` to ``path`` (``.png`` or ``.svg``, by suffix).
+
+    ``via`` (a route's via points) are marked and named ``via[i]``.
 
     ``raw_radii`` (same order as the obstacles) draws each un-inflated circle inside its
     inflated outline. ``world`` (the map) adds its polygons and corridors, each inside its
@@ -77,7 +80,7 @@ def plot_plan(
     n = len(problem.radii)
     if raw_radii is not None and len(raw_radii) != n:
         raise InputError(f"{target}: raw_radii has {len(raw_radii)} values for {n} obstacles")
-    data = _render(problem, result, fmt, title, raw_radii, world)
+    data = _render(problem, result, fmt, title, raw_radii, via, world)
     try:
         write_bytes_atomic(target, data)
     except OSError as exc:
@@ -104,6 +107,7 @@ def _render(
     fmt: str,
     title: str | None,
     raw_radii: np.ndarray | None,
+    via: Sequence[Sequence[float]] = (),
     world: MapSpec | None = None,
 ) -> bytes:
     # Figure without pyplot: no global state, no GUI backend, safe in threads and tests.
@@ -117,6 +121,17 @@ def _render(
     shapes = _world_shapes(world) if world is not None and dim == 2 else None
     for ax, (i, j) in zip(axes, views, strict=True):
         _draw_view(ax, problem, centers, radii, raw_radii, waypoints, i, j, shapes)
+        for k, p in enumerate(via):
+            ax.plot(
+                p[i], p[j], "D", color="#e08e0b", markersize=8, zorder=5,
+                label="via" if k == 0 else None,
+            )  # fmt: skip
+            ax.annotate(
+                f"via[{k}]", (p[i], p[j]), xytext=(5, -11), textcoords="offset points",
+                fontsize=8, color="#a05f00", zorder=6,
+            )  # fmt: skip
+        if via:
+            ax.legend(loc="upper left", fontsize=8)
     if dim == 3:
         axes[0].set_title("top view (x-y)")
         axes[1].set_title("side view (x-z)")
@@ -395,8 +410,10 @@ def plot_legs(
     stop_labels: Sequence[str] = (),
     raw_radii: np.ndarray | None = None,
     title: str = "",
+    world: MapSpec | None = None,
 ) -> None:
-    """Draw a mission's legs (2D, local metres) over its obstacles: ``legs`` solid,
+    """Draw a mission's legs (2D, local metres) over its obstacles (circles, and the
+    polygons and corridors of ``world``): ``legs`` solid,
     ``original`` (the legs before a reroute) dashed, ``stops`` as dots named by
     ``stop_labels`` (default: their order).
 
@@ -421,6 +438,8 @@ def plot_legs(
             inner = raw < inflated - 1e-12
             if inner.any():
                 ax.add_collection(_circles(ax, offsets[inner], raw[inner], _RAW, "none", 2))
+    if world is not None and (world.polygons or world.corridors):
+        _draw_shapes(ax, _world_shapes(world))
     points: list[np.ndarray] = []
     for k, line in enumerate(original):
         xy = np.asarray(line, float).reshape(-1, 2)
