@@ -747,9 +747,12 @@ def _print_job(source: str, report: Any, *, dry_run: bool) -> None:
     r = report.result
     gap = f"gap {r.gap:.3f}" if r.lower_bound > 0 else "no bound"
     turns = "turn" if r.turns == 1 else "turns"
+    length = f"length {r.length:.2f}"
+    if r.turn_radius:
+        length = f"flown length {r.flown_length:.2f} (turn radius {r.turn_radius:g} m)"
     print(f"{source}: planned with {r.algorithm} in {r.time_s:.2f} s ({r.status.value})")
     print(
-        f"  path: {len(r.waypoints)} waypoints, cost {r.cost:.2f} = length {r.length:.2f} + "
+        f"  path: {len(r.waypoints)} waypoints, cost {r.cost:.2f} = {length} + "
         f"{r.turns} {turns} x {report.problem.turn_cost:g}; lower bound {r.lower_bound:.2f} "
         f"({gap})"
     )

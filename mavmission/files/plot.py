@@ -22,7 +22,7 @@ from matplotlib.patches import Rectangle
 
 from mavmission.atomic import write_bytes_atomic
 from mavmission.errors import InputError
-from mavmission.planning.problem import PlanResult, Problem
+from mavmission.planning.problem import PlanResult, Problem, flown_polyline
 
 __all__ = ["PLOT_FORMATS", "plot_plan", "plot_title"]
 
@@ -81,6 +81,14 @@ def plot_title(problem: Problem, result: PlanResult) -> str:
         reason = result.reason if len(result.reason) <= 90 else result.reason[:87] + "..."
         return f"{result.algorithm}: no path ({result.status.value}); lower bound {lb}\n{reason}"
     gap = f", gap x{result.gap:.3f}" if math.isfinite(result.gap) else ""
+    if result.turn_radius:
+        return (
+            f"{result.algorithm}: cost {result.cost:.2f} = flown length "
+            f"{result.flown_length:.2f} + {result.turns} "
+            f"{'turn' if result.turns == 1 else 'turns'} x {result.turn_cost:g} "
+            f"(turn radius {result.turn_radius:g} m)\n"
+            f"lower bound {lb}{gap}; {result.status.value} in {result.time_s:.2f} s"
+        )
     return (
         f"{result.algorithm}: cost {result.cost:.2f} = length {result.length:.2f} + "
         f"{result.turns} {'turn' if result.turns == 1 else 'turns'} x {result.turn_cost:g}\n"
@@ -160,7 +168,29 @@ def _draw_view(
                 zorder=0,
             )
         )
-    if len(waypoints) >= 2:
+    if len(waypoints) >= 2 and problem.turn_radius and len(waypoints) > 2:
+        # Fixed-wing: the polyline thin and dashed, the flown path (legs + arcs) on top.
+        ax.plot(
+            waypoints[:, i],
+            waypoints[:, j],
+            "--o",
+            color=_PATH,
+            markersize=4,
+            linewidth=0.8,
+            alpha=0.6,
+            zorder=4,
+        )
+        flown = flown_polyline(waypoints, problem.turn_radius)
+        ax.plot(
+            flown[:, i],
+            flown[:, j],
+            "-",
+            color=_PATH,
+            linewidth=1.8,
+            zorder=4,
+            label=f"flown (turn radius {problem.turn_radius:g} m)",
+        )
+    elif len(waypoints) >= 2:
         ax.plot(
             waypoints[:, i],
             waypoints[:, j],

@@ -149,7 +149,8 @@ def build_mission(
                 param3=-1.0,
             )
         )
-    for p in points[1:]:
+    accept = corner_acceptance(points, spec.mission.acceptance_radius, spec.vehicle.turn_radius)
+    for p, radius in zip(points[1:], accept[1:], strict=True):
         rel = altitude_of(p)
         x, y = latlon(p, rel if spec.dim == 2 else p[2])
         items.append(
@@ -157,7 +158,7 @@ def build_mission(
                 seq=0,
                 frame=frame,
                 command=MavCmd.NAV_WAYPOINT,
-                param2=spec.mission.acceptance_radius,
+                param2=radius,
                 param4=_NAN,
                 x=x,
                 y=y,
@@ -320,6 +321,24 @@ def planned_home(mission: Mission) -> tuple[float, float, float]:
         if it.frame in GLOBAL_FRAMES:
             return (e7_to_deg(it.x), e7_to_deg(it.y), 0.0)
     return (0.0, 0.0, 0.0)
+
+
+def corner_acceptance(
+    points: Sequence[Sequence[float]], acceptance: float, turn_radius: float | None
+) -> list[float]:
+    """Acceptance radius per path vertex: ``acceptance``, raised at each corner to its tangent
+    length ``R tan(theta / 2)`` (fixed-wing), so that the autopilot switches to the next leg
+    where the planned arc begins. Rounded up to the centimetre (the planned arc then starts
+    inside the radius)."""
+    if not turn_radius:
+        return [acceptance] * len(points)
+    from mavmission.planning.geometry import tangent_lengths
+
+    out = [acceptance] * len(points)
+    for k, t in enumerate(tangent_lengths(points, turn_radius)):
+        if 0 < k < len(points) - 1 and math.isfinite(t):
+            out[k] = max(acceptance, math.ceil(t * 100.0) / 100.0)
+    return out
 
 
 def _shift_jump(item: MissionItem, delta: int) -> MissionItem:

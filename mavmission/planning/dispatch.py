@@ -27,6 +27,11 @@ def plan(problem: Problem, algorithm: str = "optimal") -> PlanResult:
 
         result = plan_optimal(problem)
     elif algorithm == "seed":
+        if problem.turn_radius:
+            raise InputError(
+                f"the seed algorithm plans corners on the spot; vehicle.turn_radius "
+                f"({problem.turn_radius:g} m) needs --algorithm optimal"
+            )
         from mavmission.planning.seed import plan_seed
 
         result = plan_seed(problem)
@@ -34,6 +39,8 @@ def plan(problem: Problem, algorithm: str = "optimal") -> PlanResult:
         raise InputError(
             f"unknown algorithm {algorithm!r}; expected one of {', '.join(ALGORITHMS)}"
         )
+    if problem.turn_radius:
+        result = dataclasses.replace(result, turn_radius=problem.turn_radius)
     return _verified(problem, result, time.monotonic() - t0)
 
 

@@ -124,8 +124,13 @@ def _turn_ok(path: list[np.ndarray], max_turn: float | None, idx: range | None =
 # =============================================================================== entry
 
 
-def plan_optimal(problem: Problem, params: SearchParams | None = None) -> PlanResult:
-    """Plan with the ``optimal`` algorithm; never raises for "no path"."""
+def plan_optimal(
+    problem: Problem, params: SearchParams | None = None, *, bound_turns: bool = True
+) -> PlanResult:
+    """Plan with the ``optimal`` algorithm; never raises for "no path".
+
+    ``bound_turns=False`` skips the two-turn proof of the lower bound (the bound then counts
+    one turn): for candidate searches whose bound nobody reads."""
     t0 = time.monotonic()
     deadline = t0 + max(0.05, problem.time_limit)
     obs = Obstacles.from_problem(problem)
@@ -150,6 +155,9 @@ def plan_optimal(problem: Problem, params: SearchParams | None = None) -> PlanRe
             turn_cost=tc,
             stats=dict(stats),
         )
+
+    if problem.turn_radius:
+        return _plan_turn_radius(problem, params, deadline, done)
 
     if problem.has_polygons and problem.dim == 2:
         from mavmission.planning.polyplan import plan_polygons
@@ -178,8 +186,37 @@ def plan_optimal(problem: Problem, params: SearchParams | None = None) -> PlanRe
         )
 
     if problem.dim == 2:
-        return _plan_2d(problem, obs, start, goal, deadline, params, done)
+        return _plan_2d(problem, obs, start, goal, deadline, params, done, bound_turns)
     return _plan_3d(problem, obs, start, goal, deadline, params, done)
+
+
+def _plan_turn_radius(
+    problem: Problem, params: SearchParams | None, deadline: float, done: Done
+) -> PlanResult:
+    """Fixed-wing corners (:mod:`mavmission.planning.fixedwing`) on top of this planner."""
+    from dataclasses import replace
+
+    from mavmission.planning.fixedwing import plan_flown
+
+    start = np.asarray(problem.start, float)
+    goal = np.asarray(problem.goal, float)
+    if problem.check([problem.start, problem.goal]).ok:
+        straight = float(np.linalg.norm(goal - start))
+        return done(PlanStatus.SOLVED, [start, goal], straight, "the straight line is free")
+
+    def polyline(p: Problem) -> PlanResult:
+        left = max(0.05, deadline - time.monotonic())
+        return plan_optimal(replace(p, time_limit=left), params, bound_turns=False)
+
+    def bound(p: Problem, until: float) -> float:
+        if p.has_polygons:
+            return float(np.linalg.norm(goal - start))
+        if p.dim == 3:
+            return float(length_bound_3d(p))
+        res = length_bound_2d(p, until, work=LB_WORK)
+        return float(res.length) if res.feasible else float(np.linalg.norm(goal - start))
+
+    return plan_flown(problem, polyline, bound, done, deadline)
 
 
 def _in_workspace(problem: Problem, p: np.ndarray) -> bool:
@@ -214,6 +251,7 @@ def _plan_2d(
     deadline: float,
     params: SearchParams | None,
     done: Done,
+    bound_turns: bool = True,
 ) -> PlanResult:
     tc = float(problem.turn_cost)
     enc = enclosure_2d(problem)
@@ -232,7 +270,7 @@ def _plan_2d(
             f"the {lbres.discs} discs near the straight line leave no way from start to goal",
             certificate="relaxation",
         )
-    turns_lb = max(1, min_turns_2d(problem))
+    turns_lb = max(1, min_turns_2d(problem)) if bound_turns else 1
     lower = lbres.length + tc * turns_lb
     guides = [[np.asarray(q, float) for q in lbres.points]]
     best: list[Vec] | None = None

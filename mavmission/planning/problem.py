@@ -17,10 +17,25 @@ from typing import Any
 import numpy as np
 
 from mavmission.errors import InputError
-from mavmission.planning.geometry import PathCheck, check_path, path_cost, path_length
+from mavmission.planning.geometry import (
+    PathCheck,
+    check_path,
+    flown_length,
+    flown_pieces,
+    path_cost,
+    path_length,
+)
 from mavmission.world.mapfile import MapSpec
 
-__all__ = ["PLANNING_MARGIN_M", "PlanResult", "PlanStatus", "Point", "Problem", "dropped_note"]
+__all__ = [
+    "PLANNING_MARGIN_M",
+    "PlanResult",
+    "PlanStatus",
+    "Point",
+    "Problem",
+    "dropped_note",
+    "flown_polyline",
+]
 
 Point = tuple[float, ...]
 
@@ -80,6 +95,9 @@ class Problem:
     corridor_labels: tuple[str, ...] = ()
     #: What ``from_map`` left out and why (obstacles lower than the flight altitude), or "".
     dropped: str = ""
+    #: Fixed-wing: every corner is flown as an arc of this radius (metres); None = corners
+    #: on the point. Cost and validity are then those of the flown path.
+    turn_radius: float | None = None
 
     @property
     def dim(self) -> int:
@@ -102,6 +120,7 @@ class Problem:
             corridors=self.corridors,
             corridor_widths=self.corridor_widths,
             workspace=self.workspace,
+            turn_radius=self.turn_radius,
         )
 
     @property
@@ -161,6 +180,7 @@ class Problem:
             polygon_labels=tuple(p.label for p in polygons),
             corridor_labels=tuple(c.label for c in corridors),
             dropped=dropped_note(spec),
+            turn_radius=spec.vehicle.turn_radius,
             **values,
         )
 
@@ -206,10 +226,18 @@ class PlanResult:
     complete: bool = False
     turn_cost: float = 10.0
     stats: dict[str, Any] = field(default_factory=dict)
+    #: The problem's turn radius (set by :func:`~mavmission.planning.dispatch.plan`): cost is
+    #: then flown length + turn_cost x turns.
+    turn_radius: float | None = None
 
     @property
     def found(self) -> bool:
         return len(self.waypoints) >= 2
+
+    @property
+    def flown_length(self) -> float:
+        """Length of the path the vehicle flies (corners as arcs of ``turn_radius``)."""
+        return flown_length(self.waypoints, self.turn_radius) if self.found else math.inf
 
     @property
     def length(self) -> float:
@@ -221,7 +249,11 @@ class PlanResult:
 
     @property
     def cost(self) -> float:
-        return path_cost(self.waypoints, self.turn_cost) if self.found else math.inf
+        if not self.found:
+            return math.inf
+        if self.turn_radius:
+            return self.flown_length + self.turn_cost * self.turns
+        return path_cost(self.waypoints, self.turn_cost)
 
     @property
     def gap(self) -> float:
@@ -254,7 +286,11 @@ class PlanResult:
             "status": self.status.value,
             "complete": self.complete,
             "reason": self.reason,
-        }
+        } | (
+            {"turn_radius": self.turn_radius, "flown_length": self.flown_length}
+            if self.turn_radius
+            else {}
+        )
 
 
 def _finite(x: float) -> float | None:
@@ -263,3 +299,19 @@ def _finite(x: float) -> float | None:
 
 def as_points(points: Sequence[Sequence[float]]) -> tuple[Point, ...]:
     return tuple(tuple(float(v) for v in p) for p in points)
+
+
+def flown_polyline(
+    waypoints: Sequence[Sequence[float]] | np.ndarray, radius: float, step_deg: float = 2.0
+) -> np.ndarray:
+    """The flown path of a fixed-wing polyline as dense points (for drawing): every shortened
+    leg, then its corner's arc sampled every ``step_deg`` degrees."""
+    legs, arcs = flown_pieces([tuple(float(v) for v in p) for p in waypoints], radius)
+    by_vertex = {a.vertex: a for a in arcs}
+    out: list[np.ndarray] = []
+    for k, (a, b) in enumerate(legs):
+        out.extend([a, b])
+        arc = by_vertex.get(k + 1)
+        if arc is not None:
+            out.extend(arc.points(max(8, int(math.degrees(arc.angle) / step_deg))))
+    return np.asarray(out, float)

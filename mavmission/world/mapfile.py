@@ -125,6 +125,8 @@ class AltitudeLimits:
 class Vehicle:
     radius: float = 0.0
     firmware: str = "px4"
+    #: Fixed-wing: corners are flown as arcs of this radius (metres); None = turns on the spot.
+    turn_radius: float | None = None
 
 
 @dataclass(frozen=True)
@@ -566,7 +568,7 @@ class _Validator:
         return Bounds(lo, hi)
 
     def vehicle(self, value: Any) -> Vehicle:
-        m = self.mapping(value, "vehicle", {"radius", "firmware"})
+        m = self.mapping(value, "vehicle", {"radius", "firmware", "turn_radius"})
         radius = self.number(
             m.get("radius", 0.0),
             "vehicle.radius",
@@ -574,7 +576,15 @@ class _Validator:
             expected="a vehicle radius >= 0 metres (0 is a point vehicle)",
         )
         firmware = self.choice(m.get("firmware", "px4"), "vehicle.firmware", FIRMWARES)
-        return Vehicle(radius, firmware)
+        turn_radius = None
+        if m.get("turn_radius") is not None:
+            turn_radius = self.number(
+                m["turn_radius"],
+                "vehicle.turn_radius",
+                check=lambda r: r > 0,
+                expected="a turn radius > 0 metres (fixed-wing corners are flown as arcs)",
+            )
+        return Vehicle(radius, firmware, turn_radius)
 
     def obstacles(self, value: Any, dim: int) -> tuple[tuple[Obstacle, ...], tuple[Polygon, ...]]:
         if value is None:
