@@ -71,7 +71,7 @@ def _ompl_rows(md: Path, maps_dir: Path, match: str) -> dict[str, float]:
     files = sorted(
         (p for p in maps_dir.glob("*.yaml") if fnmatch.fnmatch(p.name, match)), key=_sort_key
     )
-    rows = [ln for ln in md.read_text().splitlines() if re.match(r"\| \d+ \|", ln)]
+    rows = [ln for ln in md.read_text().splitlines() if re.match(r"\| \d+( s\d+)? \|", ln)]
     out = {}
     for path, row in zip(files, rows, strict=False):
         cells = [c.strip() for c in row.strip("|").split("|")]

@@ -232,7 +232,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if opt.status.value == "no_path"
             else "-"
         )
-        n = re.search(r"N(\d+)", path.name)
+        n = re.search(r"N(\d+)(_s\d+)?", path.name)
         cells = [fmt(r, problem, lb) for r in rows]
         if refs:
             ref = refs.get(path.stem)
@@ -242,7 +242,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 ok = opt.found and opt.cost <= ref + 0.005
                 cells += [f"{ref:.2f}", "yes" if ok else f"NO (+{opt.cost - ref:.2f})"]
         print(
-            f"| {n.group(1) if n else path.stem} | {lb_text} | " + " | ".join(cells) + " |",
+            f"| {(n.group(1) + (n.group(2) or '').replace('_', ' ')) if n else path.stem} "
+            f"| {lb_text} | " + " | ".join(cells) + " |",
             flush=True,
         )
     print()

@@ -31,6 +31,9 @@ def main() -> int:
     ap.add_argument("maps", nargs="?", default=str(here.parent / "shared" / "scenarios"))
     ap.add_argument("--radii", default="2,5")
     ap.add_argument("--match", default="*.yaml")
+    ap.add_argument(
+        "--time-limit", type=float, default=None, help="override the maps' time_limit (s)"
+    )
     args = ap.parse_args()
     radii = [float(r) for r in args.radii.split(",")]
     print(os.popen("uptime").read().strip())
@@ -44,6 +47,8 @@ def main() -> int:
         if not fnmatch.fnmatch(path.name, args.match):
             continue
         problem = Problem.from_map(load_map(path))
+        if args.time_limit:
+            problem = replace(problem, time_limit=args.time_limit)
         t = time.perf_counter()
         base = plan(problem)
         t_base = time.perf_counter() - t

@@ -304,3 +304,22 @@ def test_end_to_end_json_plot_and_mission_items(tmp_path: Path) -> None:
             assert item.param2 >= t - 1e-9 and item.param2 >= spec.mission.acceptance_radius
         else:
             assert item.param2 == spec.mission.acceptance_radius
+
+
+def test_polygon_map_plans_with_a_turn_radius() -> None:
+    square = np.array([[25.0, -8.0], [35.0, -8.0], [35.0, 8.0], [25.0, 8.0]])
+    problem = Problem(
+        start=(0.0, 0.0),
+        goal=(60.0, 0.0),
+        centers=np.zeros((0, 2)),
+        radii=np.zeros(0),
+        polygons=(square,),
+        inflation=0.5,
+        bounds=((-20.0, -40.0), (80.0, 40.0)),
+        turn_radius=6.0,
+        time_limit=120.0,
+    )
+    res = plan(problem)
+    assert res.found, res.reason
+    assert problem.check(res.waypoints).ok
+    assert res.lower_bound <= res.cost
