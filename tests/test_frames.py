@@ -336,13 +336,19 @@ def test_upload_over_the_fast_path_sends_pymavlinks_frames_in_sequence(
                 while next_frame()[1].get_type() != "HEARTBEAT":
                     pass
             udp_peer.sendto(pymavlink_pack(REQUEST_INT(245, 190, i, 0), i, 1, 1), to)
-            data, _, _ = next_mission_frame()
-            w = sent[i]
-            expected = ITEM_INT(
-                1, 1, w.seq, w.frame, w.command, w.current, w.autocontinue,
-                w.param1, w.param2, w.param3, w.param4, w.x, w.y, w.z, 0,
-            )  # fmt: skip
-            assert data == pymavlink_pack(expected, data[4], 245, 190)
+            while True:
+                # A loaded machine may delay our request past the client's resend timer: a
+                # resent earlier item is legal, and must be byte-exact as well.
+                data, msg, _ = next_mission_frame()
+                assert msg.get_type() == "MISSION_ITEM_INT" and msg.seq <= i
+                w = sent[msg.seq]
+                expected = ITEM_INT(
+                    1, 1, w.seq, w.frame, w.command, w.current, w.autocontinue,
+                    w.param1, w.param2, w.param3, w.param4, w.x, w.y, w.z, 0,
+                )  # fmt: skip
+                assert data == pymavlink_pack(expected, data[4], 245, 190)
+                if msg.seq == i:
+                    break
         udp_peer.sendto(pymavlink_pack(ACK(245, 190, 0, 0), 6, 1, 1), to)
         thread.join(5.0)
         assert not thread.is_alive() and not errors

@@ -406,3 +406,31 @@ def test_a_survey_is_rerouted_through_its_generated_waypoints(tmp_path: Path) ->
     assert all(moved.first_seq < s <= moved.last_seq for s in changed.added_seqs)
     back = from_plan(render_mission("x.plan", result.mission), "x.plan")
     assert check_mission(back, world).ok
+
+
+def test_fence_adds_polygons_and_corridors_the_mission_does_not_fly_over() -> None:
+    """--fence writes each polygon the mission avoids as an exclusion polygon of its own
+    vertices (inside its inflated outline, so the rerouted legs never breach it); a low one
+    that the mission flies over is left out, since a fence zone is a full-height column."""
+    from tests.routekit import mission_of, nav
+
+    spec = parse_map(
+        MAP.replace("  - {center: [100, 0], radius: 10, name: tree}\n", "")
+        + "  - {polygon: [[40, -5], [60, -5], [60, 5], [40, 5]], name: barn, height: 5}\n"
+        + "  - {polygon: [[70, -5], [80, -5], [80, 5], [70, 5]], name: mast base}\n"
+        + "  - {polygon: [[0, 200], [20, 200], [20, 220]], name: far shed}\n",
+        "t.yaml",
+    )
+    world = world_of(spec)
+    mission = mission_of(
+        ORIGIN,
+        [nav(ORIGIN, MavCmd.NAV_TAKEOFF, 0, 0, 20), nav(ORIGIN, MavCmd.NAV_WAYPOINT, 100, 0, 20)],
+    )
+    result = reroute_mission(mission, world, fence=True)
+    zone = [it for it in result.mission.fence if it.command == 5002]
+    # The mast base (rerouted around) and the far shed are fenced; the low barn is flown over.
+    assert [it.param1 for it in zone] == [4.0] * 4 + [3.0] * 3
+    assert result.fence_added == 7 and any("barn" in w for w in result.warnings)
+    assert check_mission(result.mission, world).ok
+    again = reroute_mission(result.mission, world, fence=True)
+    assert again.mission.fence == result.mission.fence  # a zone is never added twice

@@ -336,9 +336,12 @@ def _merged(
 def _with_fence(
     mission: Mission, world: World, obstacles: Obstacles, warnings: list[str]
 ) -> tuple[Mission, int]:
-    """Add an exclusion circle for every obstacle the mission does not fly over.
+    """Add an exclusion zone for every obstacle the mission does not fly over: a circle per
+    circle, an exclusion polygon per polygon (its own vertices: it covers the obstacle and
+    lies inside the inflated outline) and per corridor (the tightest outer polygon inside
+    its inflation, :func:`~mavmission.mission.fence.corridor_ring`).
 
-    A fence circle is a column from the ground up: an obstacle lower than a leg that passes
+    A fence zone is a column from the ground up: an obstacle lower than a leg that passes
     over it would be a fence breach on the planned route, so it is left out (and said).
     """
     legs = check_mission(mission, world).stops
@@ -368,10 +371,11 @@ def _with_fence(
         )
         if (circle.command, circle.x, circle.y, circle.param1) not in present:
             added.append(circle)  # a circle the fence already has is not added twice
+    added.extend(_zone_items(mission, world, legs, skipped))
     if skipped:
         warnings.append(
             f"{len(skipped)} obstacle(s) left out of the geofence because the mission flies "
-            f"over them (a fence circle is a full-height column); first: {skipped[0]}"
+            f"over them (a fence zone is a full-height column); first: {skipped[0]}"
         )
     fence = [*mission.fence, *added]
     capacity = FENCE_CAPACITY.get(mission.firmware)
@@ -382,6 +386,69 @@ def _with_fence(
         )
     numbered = tuple(dataclasses.replace(it, seq=i) for i, it in enumerate(fence))
     return replace(mission, fence=numbered), len(added)
+
+
+def _zone_items(
+    mission: Mission, world: World, legs: MissionLegs, skipped: list[str]
+) -> list[MissionItem]:
+    """Exclusion polygons (5002) for the polygons and corridors the mission does not fly
+    over; those it flies over are named in ``skipped``."""
+    spec = world.spec
+    if not spec.polygons and not spec.corridors:
+        return []
+    import shapely
+
+    from mavmission.mission.fence import corridor_ring
+    from mavmission.world.geodesy import enu_to_geodetic_many
+
+    tracks: list[shapely.Geometry] = [shapely.LineString([leg.a.xy, leg.b.xy]) for leg in legs.legs]
+    tracks += [shapely.Point(stop.xy) for stop in legs.stops]
+    ground = shapely.GeometryCollection(tracks)
+    rings: list[tuple[tuple[float, float], ...]] = []
+    present: set[tuple[tuple[int, int], ...]] = set()
+    polygon_items = [
+        it for it in mission.fence if it.command == MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+    ]
+    at = 0
+    while at < len(polygon_items):  # the fence's own polygons, vertex count in param1
+        count = max(1, int(polygon_items[at].param1))
+        present.add(tuple((it.x, it.y) for it in polygon_items[at : at + count]))
+        at += count
+    for poly in spec.polygons:
+        if ground.distance(shapely.Polygon(poly.vertices)) <= world.clearance:
+            skipped.append(poly.label)
+        else:
+            rings.append(tuple(poly.vertices))
+    for corridor in spec.corridors:
+        line = shapely.LineString(corridor.points)
+        if ground.distance(line) <= corridor.radius + world.clearance:
+            skipped.append(corridor.label)
+            continue
+        ring = corridor_ring(corridor.points, corridor.radius, world.clearance)
+        if ring is None:
+            skipped.append(f"{corridor.label} (no fence polygon fits inside its clearance)")
+        else:
+            rings.append(ring)
+    out: list[MissionItem] = []
+    for ring in rings:
+        geo = enu_to_geodetic_many(
+            [v[0] for v in ring], [v[1] for v in ring], np.zeros(len(ring)), world.origin
+        )
+        items = [
+            MissionItem(
+                seq=0,
+                frame=MavFrame.GLOBAL_INT,
+                command=MavCmd.NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+                param1=float(len(ring)),
+                x=deg_to_e7(lat, limit=90.0),
+                y=deg_to_e7(lon),
+                mission_type=MissionType.FENCE,
+            )
+            for lat, lon, _ in geo
+        ]
+        if tuple((it.x, it.y) for it in items) not in present:
+            out.extend(items)  # a zone the fence already has is not added twice
+    return out
 
 
 def _footprints(obstacles: Obstacles, segment: list[tuple[float, float]]) -> list[int]:
