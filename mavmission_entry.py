@@ -41,7 +41,14 @@ def dask_setup(worker: object) -> None:
         if os.path.isfile(shadow) and not os.path.isdir(os.path.join(folder, "mavmission")):
             _drop_shadow(folder)
     _undo_malloc_trim()
-    import mavmission.batch.engine  # noqa: F401  (fail at start-up, not on the first map)
+    # Fail at start-up rather than on the first map, and import the job's stages now: the
+    # first map of a fresh worker should not pay them against its --map-timeout.
+    import mavmission.batch.engine
+    import mavmission.files.missionfile
+    import mavmission.mission.build
+    import mavmission.pipeline
+    import mavmission.planning.dispatch
+    import mavmission.planning.optimal  # noqa: F401
 
 
 def _undo_malloc_trim() -> None:

@@ -357,11 +357,13 @@ def test_a_map_over_its_hard_timeout_is_reported_and_its_worker_freed(tmp_path: 
 
     from mavmission.batch.engine import local_cluster, plan_many
 
-    # dense-forest plans in 2.6 s or more: far past 0.3 s even if the start event is late.
+    # The thesis method searches dense-forest until its time limit (here 600 s): far past
+    # the 5 s hard limit whatever the load. The straight-line map takes milliseconds.
     heavy = MISSIONS / "dense-forest.yaml"
     (quick,) = write_fields(tmp_path, [5], 20, clear_line=True)
+    options = BatchOptions(algorithm="seed", time_limit=600)
     with local_cluster(1) as cluster, Client(cluster) as client:
-        outcomes = list(plan_many([heavy, quick], client, map_timeout=0.3))
+        outcomes = list(plan_many([heavy, quick], client, options=options, map_timeout=5.0))
     by_name = {o.name: o for o in outcomes}
     assert by_name["dense-forest"].status == "timeout", outcomes
     assert "--map-timeout" in by_name["dense-forest"].error

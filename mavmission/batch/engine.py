@@ -363,6 +363,8 @@ def local_cluster(workers: int | None = None) -> Any:
             processes=True,
             host="127.0.0.1",
             dashboard_address=None,
+            # Workers import the job's stages when they start (mavmission_entry.dask_setup).
+            preload=["mavmission_entry"],
             # Even without a dashboard the scheduler serves HTTP (health, metrics), on 8787
             # unless told otherwise: a free loopback port, so that two batches (or a batch
             # beside a notebook's cluster) never collide or warn.
