@@ -154,11 +154,6 @@ def test_plan_around_buildings_from_a_geojson_file(
     ]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="planner bug (polyplan): with zero inflation (the map-free defaults: vehicle radius "
-    "0, margin 0) poly_length_bound reports no path around a single square",
-)
 def test_plan_without_a_map_around_a_building(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -153,3 +153,17 @@ def test_the_grid_fallback_finds_a_valid_path_through_free_cells() -> None:
         goal="[7.5, 0]",
     )
     assert _grid_path(PolyWorld(sealed), np.asarray(sealed.start), np.asarray(sealed.goal)) is None
+
+
+def test_zero_inflation_goes_around_a_polygon_touching_it() -> None:
+    text = (
+        "version: 1\norigin: {lat: 47.4, lon: 8.5, alt: 400}\nstart: [-10, 1.4]\n"
+        "goal: [10, 1.4]\naltitude: 30\nobstacles:\n"
+        "  - {polygon: [[-1, -1], [1, -1], [1, 3], [-1, 3]]}\n"
+    )
+    p = Problem.from_map(parse_map(text, "m.yaml"))
+    result = plan(p)
+    assert result.status is PlanStatus.SOLVED and p.check(result.waypoints).ok
+    # Over the corners (-1, 3) and (1, 3): two tangents and the top edge.
+    exact = 2 * math.hypot(9.0, 1.6) + 2.0
+    assert result.stats["length_bound"] == pytest.approx(exact, abs=1e-6)

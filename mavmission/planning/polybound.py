@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from mavmission.planning.polyworld import LB_SHRINK, PolyWorld
+from mavmission.planning.polyworld import LB_FLOOR, LB_SHRINK, PolyWorld
 
 Vec = np.ndarray[Any, Any]
 
@@ -93,7 +93,8 @@ class _Tangents:
         self.discs = np.concatenate([self.discs, d])
         self.c = np.concatenate([self.c, self.w.dc[d]])
         # Tangent to discs a little larger than the (shrunk) capsules, so legs never graze.
-        self.r = np.concatenate([self.r, np.maximum(self.w.dr[d] - 0.5 * LB_SHRINK, 0.0)])
+        lb_r = np.maximum(self.w.dr[d] - 0.5 * LB_SHRINK, LB_FLOOR + 0.5 * LB_SHRINK)
+        self.r = np.concatenate([self.r, lb_r])
         self.phi = np.concatenate([self.phi, self.w.dphi[d]])
         self.span = np.concatenate([self.span, self.w.dspan[d]])
         self.batches.append((lo, len(self.discs), self.w.subgrid(new[self.w.group])))

@@ -35,6 +35,8 @@ __all__ = ["LB_SHRINK", "PolyWorld"]
 #: The lower bound and the no-path proofs use obstacles shrunk by this much (metres), so that
 #: rounding can only weaken a bound or withhold a proof, never fake one.
 LB_SHRINK = 1e-7
+#: The smallest capsule radius in the bound (metres): see ``PolyWorld.rho_lb``.
+LB_FLOOR = 1e-9
 #: Capsules are registered in the grid this much wider, so that queries may ask about a
 #: neighbourhood of up to this size (metres) around a path.
 REGISTER_PAD = 1.0
@@ -124,7 +126,9 @@ class PolyWorld:
                 self.length[:, None] > 0, seg / self.length[:, None], np.array([1.0, 0.0])
             )
         self.rho = self.base + margin
-        self.rho_lb = np.maximum(self.base - LB_SHRINK, 0.0)
+        # At least a hair: with zero inflation a path may touch an edge but never cross it,
+        # and a crossing must still block (distance 0 < rho).
+        self.rho_lb = np.maximum(self.base - LB_SHRINK, LB_FLOOR)
         #: Discs: centre, base radius, normal cone (start angle, ccw span), owning group.
         self.dc = cat(dc, (0, 2))
         self.dr = cat(drad, (0,))
@@ -184,7 +188,7 @@ class PolyWorld:
         n_in = sgn * np.stack([e_in[:, 1], -e_in[:, 0]], axis=1)
         n_out = sgn * np.stack([e_out[:, 1], -e_out[:, 0]], axis=1)
         corner = cross > 1e-12 if outside else cross < -1e-12
-        if r <= 0 or not corner.any():
+        if not corner.any():
             return
         a1 = np.arctan2(n_in[:, 1], n_in[:, 0])
         a2 = np.arctan2(n_out[:, 1], n_out[:, 0])
@@ -462,7 +466,8 @@ def _capsule_intervals(p: Vec, u: Vec, a: Vec, e: Vec, ln: Vec, rho: Vec) -> tup
     for cx in (0.0, ln):
         wx = cx - s0
         sp = wx * su - h0 * hu  # t of the closest approach
-        g = r2 - (wx * wx + h0 * h0 - sp * sp)
+        perp = wx * hu + h0 * su  # signed distance of the centre from the line
+        g = r2 - perp * perp
         ok = g > 0
         hh = np.sqrt(np.where(ok, g, 0.0))
         lo = np.where(ok, np.minimum(lo, sp - hh), lo)
