@@ -92,6 +92,7 @@ class JobReport:
                 "verified": all(r.verified for r in self.upload.lists),
                 "seconds": round(self.upload.seconds, 3),
                 "statustext": list(self.upload.statustext),
+                "warnings": list(self.upload.warnings),
             }
         else:
             out["upload"] = None
@@ -156,6 +157,7 @@ def run_job(
             options.plot_file,
             title=spec.name,
             raw_radii=problem.radii - spec.inflation,
+            via=spec.via,
             world=spec,
         )
         report.plot = os.fspath(options.plot_file)

@@ -5,6 +5,8 @@ One behaviour per test; the transport never appears here.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from mavmission.errors import InputError, MissionRejected, TransferTimeout
@@ -155,26 +157,60 @@ def test_upload_does_not_abort_on_ardupilot_invalid_sequence_nack() -> None:
     assert op.invalid_sequence_acks == 1
 
 
-def test_invalid_sequence_after_awaited_item_sends_the_next_item_once() -> None:
+def test_invalid_sequence_answering_our_resend_sends_the_next_item_once() -> None:
     op, clock = upload(5)
     op.start()
     op.receive(Request(0))
     op.receive(Request(1))
-    # the vehicle NACKs our duplicate of item 1: it holds 1, its request for 2 was lost
+    assert run_until_timeout(op, clock) == [Item(op.items[1])]
+    # the vehicle NACKs our resend of item 1: it holds 1, its request for 2 was lost
     assert op.receive(Ack(13)) == [Item(op.items[2])]
-    assert op.receive(Ack(13)) == []  # once per awaited item, no NACK/item ping-pong
-    # from now on timeouts resend a short in-order burst: the vehicle takes what it expects
-    assert run_until_timeout(op, clock) == [Item(op.items[i]) for i in (1, 2, 3, 4)]
+    assert op.receive(Ack(13)) == []  # once: no NACK/item ping-pong
 
 
-def test_burst_starts_at_the_latest_request_and_stops_at_the_end() -> None:
+def test_invalid_sequence_after_a_newer_request_sends_nothing() -> None:
+    """The SITL trace: request 47 arrived, our timer resent 46, 46 was NACKed. Sending 48
+    unasked then made a duplicate of 48 as soon as its request arrived."""
     op, clock = upload(5)
     op.start()
     op.receive(Request(0))
     op.receive(Request(1))
-    op.receive(Ack(13))
-    op.receive(Request(3))
-    assert run_until_timeout(op, clock) == [Item(op.items[3]), Item(op.items[4])]
+    run_until_timeout(op, clock)  # resends 1
+    op.receive(Request(2))
+    assert op.receive(Ack(13)) == []
+
+
+def test_invalid_sequence_never_starts_a_burst() -> None:
+    """ArduPilot (SITL): bursts after INVALID_SEQUENCE made 804 items for 300 requests."""
+    op, clock = upload(6)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    assert op.receive(Ack(13)) == []  # a late copy: we had resent nothing
+    assert run_until_timeout(op, clock) == [Item(op.items[1])]
+    assert op.receive(Request(3)) == [Item(op.items[3])]
+    assert run_until_timeout(op, clock) == [Item(op.items[3])]
+
+
+def test_error_after_a_resent_last_item_leaves_the_verdict_to_the_read_back() -> None:
+    """ArduPilot answers an item after its final ACK with ERROR: the ACK was lost."""
+    op, clock = upload(3)
+    op.start()
+    for seq in range(3):
+        op.receive(Request(seq))
+    assert run_until_timeout(op, clock) == [Item(op.items[2])]
+    op.receive(Ack(1))
+    assert op.state is OpState.ACK_MISSING
+
+
+def test_error_after_the_last_item_sent_once_is_a_refusal() -> None:
+    op, _ = upload(3)
+    op.start()
+    for seq in range(3):
+        op.receive(Request(seq))
+    op.receive(Ack(1))
+    assert op.state is OpState.FAILED
+    assert isinstance(op.error, MissionRejected)
 
 
 def test_without_invalid_sequence_timeouts_resend_only_the_awaited_item() -> None:
@@ -186,11 +222,13 @@ def test_without_invalid_sequence_timeouts_resend_only_the_awaited_item() -> Non
 
 
 def test_ack_after_unrequested_last_item_is_success_not_early_ack() -> None:
-    op, _ = upload(3)
+    op, clock = upload(3)
     op.start()
     op.receive(Request(0))
     op.receive(Request(1))
-    op.receive(Ack(13))  # we send item 2 unasked
+    run_until_timeout(op, clock)  # item 1 again
+    op.receive(Ack(13))  # it holds 1
+    assert run_until_timeout(op, clock) == [Item(op.items[2])]  # item 2, unasked
     op.receive(Ack(0))
     assert op.state is OpState.DONE
 
@@ -489,3 +527,132 @@ def test_unanswered_resends_widen_into_an_in_order_burst() -> None:
     assert run_until_timeout(op, clock) == [Item(op.items[1]), Item(op.items[2])]
     op.receive(Request(2))
     assert run_until_timeout(op, clock) == [Item(op.items[2])]
+
+
+def test_a_full_fence_store_says_how_to_fit_the_fence() -> None:
+    clock = FakeClock()
+    fence = items(70, MissionType.FENCE)
+    op = UploadOp(fence, timing=TIMING, clock=clock, mission_type=MissionType.FENCE)
+    op.start()
+    op.receive(Ack(4, mission_type=MissionType.FENCE))
+    assert isinstance(op.error, MissionRejected)
+    text = str(op.error)
+    assert "no space for 70 fence items" in text and "--fence-simplify" in text
+
+
+# --------------------------------------------------------------------------- download restarts
+
+
+def test_download_met_by_silence_mid_transfer_restarts_and_keeps_what_it_has() -> None:
+    """A vehicle that abandoned the transfer ignores its requests: after ``restart_s`` of
+    silence the download asks for the list again, from seq 0 (PX4 and MAVSDK serve a new
+    transfer only from 0), checking what comes again against what it already has."""
+    clock = FakeClock()
+    op = DownloadOp(timing=replace(TIMING, restart_s=2.0), clock=clock)
+    want = items(4)
+    op.start()
+    op.receive(Count(4))
+    op.receive(Item(want[0]))
+    op.receive(Item(want[1]))
+    resent = []
+    while not resent or resent[-1] != RequestList(MissionType.MISSION):
+        resent += run_until_timeout(op, clock)
+    assert set(resent[:-1]) == {Request(2)} and op.restarts == 1
+    assert clock.now - 1000.0 < TIMING.silence_s  # within the silence budget
+    assert op.progress == (2, 4)
+    assert op.receive(Count(4)) == [Request(0)]
+    assert op.receive(Item(want[0])) == [Request(1)]
+    assert op.progress == (2, 4)  # kept: the bar does not go back
+    for k in range(1, 4):
+        op.receive(Item(want[k]))
+    assert op.state is OpState.DONE and op.items == want
+
+
+def test_download_restart_that_finds_a_changed_list_drops_the_old_items() -> None:
+    clock = FakeClock()
+    op = DownloadOp(timing=replace(TIMING, restart_s=1.0), clock=clock)
+    old, new = items(3), [replace(i, x=i.x + 99) for i in items(3)]
+    op.start()
+    op.receive(Count(3))
+    op.receive(Item(old[0]))
+    op.receive(Item(old[1]))
+    while RequestList(MissionType.MISSION) not in run_until_timeout(op, clock):
+        pass
+    op.receive(Count(3))
+    for k in range(3):
+        op.receive(Item(new[k]))
+    assert op.state is OpState.DONE and op.items == new
+
+
+def test_a_different_count_mid_download_starts_over_and_never_splices() -> None:
+    op, _ = download()
+    first, second = items(5), [replace(i, x=i.x + 7) for i in items(3)]
+    op.start()
+    op.receive(Count(5))
+    op.receive(Item(first[0]))
+    op.receive(Item(first[1]))
+    assert op.receive(Count(3)) == [Request(0)]
+    assert op.receive(Item(first[2])) == []  # a late item of the old list: not seq 0
+    for k in range(3):
+        op.receive(Item(second[k]))
+    assert op.state is OpState.DONE and op.items == second
+
+
+def test_a_count_that_keeps_changing_fails_the_download() -> None:
+    op, _ = download()
+    op.start()
+    op.receive(Count(5))
+    for n in range(6, 6 + DownloadOp.MAX_RESTARTS + 1):
+        op.receive(Count(n))
+    assert op.state is OpState.FAILED
+    assert "different item count" in str(op.error)
+
+
+def test_resync_walks_a_vehicle_whose_pointer_went_back() -> None:
+    """MAVSDK's server answers a late request for k with item k and then ignores anything
+    but k+1: an old item arriving mid-download makes the download walk it forward."""
+    op = DownloadOp(timing=TIMING, clock=FakeClock(), resync=True)
+    want = items(8)
+    op.start()
+    op.receive(Count(8))
+    for k in range(6):
+        op.receive(Item(want[k]))
+    assert op.receive(Item(want[2])) == [Request(3)]
+    assert op.receive(Item(want[3])) == [Request(4)]
+    assert op.receive(Item(want[5])) == [Request(6)]  # caught up: ask for what we need
+    assert op.receive(Item(want[6])) == [Request(7)]
+    assert op.walked == 3
+
+
+def test_without_resync_an_old_item_is_ignored() -> None:
+    op, _ = download()
+    want = items(8)
+    op.start()
+    op.receive(Count(8))
+    for k in range(6):
+        op.receive(Item(want[k]))
+    assert op.receive(Item(want[2])) == []
+
+
+def test_px4_download_aborted_with_error_restarts_at_once_from_seq_0() -> None:
+    """PX4 SITL: a late, reordered request made it answer ERROR ("Req. WP was unexpected")
+    and drop the transfer; waiting for silence then cost seconds per abort."""
+    op = DownloadOp(timing=TIMING, clock=FakeClock(), restart_on_error=True)
+    op.start()
+    assert op.receive(Count(3)) == [Request(0)]
+    it = items(3)
+    assert op.receive(Item(it[0])) == [Request(1)]
+    assert op.receive(Ack(1)) == [RequestList(MissionType.MISSION)]
+    assert op.receive(Count(3)) == [Request(0)]  # PX4 serves a new transfer only from 0
+    for seq in range(3):
+        op.receive(Item(it[seq]))
+    assert op.state is OpState.DONE and op.error_restarts == 1
+
+
+def test_leftover_error_after_an_upload_does_not_end_the_read_back() -> None:
+    """ArduPilot answers items that arrive after its final ACK with ERROR."""
+    op = DownloadOp(timing=TIMING, clock=FakeClock(), after_upload=True)
+    op.start()
+    assert op.receive(Ack(1)) == []
+    assert op.receive(Count(1)) == [Request(0)]
+    assert op.state is OpState.RUNNING and op.leftover_acks == 1

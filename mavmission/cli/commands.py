@@ -386,13 +386,16 @@ def _cmd_upload(args: argparse.Namespace) -> int:
                 f"note: the final MISSION_ACK for the {type_name(r.mission_type)} list was lost; "
                 "the read-back matched, so the upload is complete"
             )
+    for note in report.warnings:
+        print(f"warning: {note}")
     for text in report.statustext:
         print(f"vehicle: {text}")
     return EXIT_OK
 
 
 def _cmd_download(args: argparse.Namespace) -> int:
-    from mavmission.files.missionfile import file_kind, lost_in, write_mission_file
+    from mavmission.errors import MissionFileError, ProtocolError
+    from mavmission.files.missionfile import file_kind, lost_in, render_checked, write_output
     from mavmission.mavlink.transfers import download_mission
 
     file_kind(args.output, writing=True)  # an unknown suffix fails before any socket opens
@@ -403,7 +406,14 @@ def _cmd_download(args: argparse.Namespace) -> int:
             mission = download_mission(conn, timing=timing, progress=view)
     finally:
         view.close()
-    write_mission_file(args.output, mission)
+    try:
+        text = render_checked(args.output, mission)
+    except (ValueError, MissionFileError) as exc:
+        raise ProtocolError(
+            f"download: what the vehicle sent cannot be saved as {args.output}: {exc}; "
+            "nothing was written"
+        ) from None
+    write_output(args.output, text)
     for note in (*mission.warnings, *lost_in(args.output, mission)):
         print(f"note: {note}")
     print(
@@ -445,7 +455,7 @@ def _add_fake_autopilot(sub: argparse._SubParsersAction[_Parser]) -> None:
         "--capacity",
         type=int,
         metavar="N",
-        help="mission items the vehicle can hold (default PX4 65534, ArduPilot 724 incl. home)",
+        help="mission items the vehicle can hold (default PX4 65534, ArduPilot 650 incl. home)",
     )
     p.add_argument("--fence-capacity", type=int, default=64, metavar="N")
     p.add_argument("--rally-capacity", type=int, default=32, metavar="N")
@@ -491,13 +501,34 @@ def _add_fake_autopilot(sub: argparse._SubParsersAction[_Parser]) -> None:
         "(ArduPilot default), ignore (current PX4), ignore and restart the re-request timer "
         "(MAVSDK's mission_raw_server)",
     )
+    hooks.add_argument(
+        "--abandon-download",
+        type=int,
+        metavar="N",
+        help="serve downloads like MAVSDK's mission_raw_server: in order only, abandoned "
+        "after N repeated requests or N re-request intervals of silence, then ignored until "
+        "the next MISSION_REQUEST_LIST",
+    )
+    hooks.add_argument(
+        "--boot-s",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="start-up as ArduPilot's: for S seconds from the first ground-station message "
+        "refuse MISSION_COUNT (NO_SPACE, 'Only 0 items are supported'), then ignore it "
+        "(ArduCopter SITL: about 2.7; default 0)",
+    )
     hooks.add_argument("--retry-interval", type=float, metavar="S", help="re-request interval")
     hooks.add_argument("--max-retries", type=int, metavar="N", help="re-requests before giving up")
     p.set_defaults(handler=_cmd_fake_autopilot)
 
 
 def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
+    import logging
     import signal
+
+    # The fake logs a message its vehicle could not handle (and dropped) to stderr.
+    logging.basicConfig(format="fake-autopilot: %(message)s", level=logging.WARNING)
 
     from mavmission.errors import InputError
     from mavmission.mavlink.fake import FakeAutopilot, load_signing_key, parse_fake_url
@@ -513,10 +544,13 @@ def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
         ("--capacity", args.capacity, 0, 65535),
         ("--fence-capacity", args.fence_capacity, 0, 65535),
         ("--rally-capacity", args.rally_capacity, 0, 65535),
+        ("--abandon-download", args.abandon_download, 1, 1000),
     ]
     for flag, value, low, high in checks:
         if value is not None and not low <= value <= high:
             raise InputError(f"{flag}: must be {low}..{high} (got {value})")
+    if args.boot_s < 0:
+        raise InputError(f"--boot-s: must be >= 0 seconds (got {args.boot_s})")
     if args.delay_ms < 0:
         raise InputError(f"--delay-ms: must be >= 0 (got {args.delay_ms})")
     if args.timeout is not None and args.timeout <= 0:
@@ -552,6 +586,8 @@ def _cmd_fake_autopilot(args: argparse.Namespace) -> int:
         retry_interval_s=args.retry_interval,
         max_retries=args.max_retries,
         duplicates=args.duplicates,
+        abandon_download=args.abandon_download,
+        boot_s=args.boot_s,
     )
     try:
         where = fake.start(args.url)
@@ -756,9 +792,12 @@ def _print_job(source: str, report: Any, *, dry_run: bool) -> None:
     r = report.result
     gap = f"gap {r.gap:.3f}" if r.lower_bound > 0 else "no bound"
     turns = "turn" if r.turns == 1 else "turns"
+    length = f"length {r.length:.2f}"
+    if r.turn_radius:
+        length = f"flown length {r.flown_length:.2f} (turn radius {r.turn_radius:g} m)"
     print(f"{source}: planned with {r.algorithm} in {r.time_s:.2f} s ({r.status.value})")
     print(
-        f"  path: {len(r.waypoints)} waypoints, cost {r.cost:.2f} = length {r.length:.2f} + "
+        f"  path: {len(r.waypoints)} waypoints, cost {r.cost:.2f} = {length} + "
         f"{r.turns} {turns} x {report.problem.turn_cost:g}; lower bound {r.lower_bound:.2f} "
         f"({gap})"
     )
@@ -785,6 +824,8 @@ def _print_job(source: str, report: Any, *, dry_run: bool) -> None:
                     f"  note: the final MISSION_ACK for the {type_name(x.mission_type)} list "
                     "was lost; the read-back matched, so the upload is complete"
                 )
+        for note in u.warnings:
+            print(f"  warning: {note}")
         for text in u.statustext:
             print(f"  vehicle: {text}")
     elif dry_run:

@@ -28,14 +28,15 @@ __all__ = [
     "file_kind",
     "lost_in",
     "read_mission_file",
+    "render_checked",
     "render_mission",
     "write_mission_file",
     "write_output",
 ]
 
 PLAN_SUFFIXES = (".plan",)
-#: QGroundControl 3.0's JSON missions: read (as a .plan), never written.
-LEGACY_PLAN_SUFFIXES = (".mission",)
+#: QGroundControl 3.x's JSON missions and fences: read (as a .plan), never written.
+LEGACY_PLAN_SUFFIXES = (".mission", ".fence")
 WPL_SUFFIXES = (".waypoints", ".wpl", ".txt")
 #: Refuse mission files larger than this before reading them.
 MAX_MISSION_BYTES = 50 * 1024 * 1024
@@ -44,7 +45,8 @@ MAX_MISSION_BYTES = 50 * 1024 * 1024
 def file_kind(path: str | os.PathLike[str], *, writing: bool = False) -> str:
     """``"plan"`` or ``"wpl"`` from the suffix; :class:`MissionFileError` for anything else.
 
-    ``.mission`` (QGroundControl 3.0) reads as a .plan; mavmission does not write it.
+    ``.mission`` and ``.fence`` (QGroundControl 3.x) read as a .plan; mavmission does not
+    write them.
     """
     suffix = Path(path).suffix.lower()
     if suffix in PLAN_SUFFIXES:
@@ -55,8 +57,8 @@ def file_kind(path: str | os.PathLike[str], *, writing: bool = False) -> str:
         if not writing:
             return "plan"
         raise MissionFileError(
-            f"{os.fspath(path)}: mavmission reads QGroundControl's old .mission files but "
-            "writes .plan (which QGroundControl reads); name the output .plan"
+            f"{os.fspath(path)}: mavmission reads QGroundControl's old .mission and .fence "
+            "files but writes .plan (which QGroundControl reads); name the output .plan"
         )
     known = PLAN_SUFFIXES + WPL_SUFFIXES + LEGACY_PLAN_SUFFIXES
     raise MissionFileError(
@@ -151,6 +153,27 @@ def render_mission(path: str | os.PathLike[str], mission: Mission) -> str:
         raise MissionFileError(
             f"{os.fspath(path)}: cannot write this mission: {exc}{hint}"
         ) from None
+
+
+def render_checked(path: str | os.PathLike[str], mission: Mission) -> str:
+    """:func:`render_mission`, then the text read back with our own reader.
+
+    For lists that come from elsewhere (a vehicle's download): a file mavmission would
+    write but then refuse to read is never written. Raises the reader's
+    :class:`MissionFileError`, or the writer's ``ValueError`` for a value no file holds.
+    """
+    text = render_mission(path, mission)
+    source = f"{os.fspath(path)} (as it would be written)"
+    if file_kind(path) == "plan":
+        from mavmission.files.qgcplan import from_plan
+
+        from_plan(text, source)
+    else:
+        from mavmission.files.wpl import from_wpl
+
+        firmware = mission.firmware if mission.firmware in FIRMWARES else "ardupilot"
+        from_wpl(text, source, firmware=firmware)
+    return text
 
 
 def lost_in(path: str | os.PathLike[str], mission: Mission) -> list[str]:

@@ -28,7 +28,7 @@ from matplotlib.patches import Rectangle
 
 from mavmission.atomic import write_bytes_atomic
 from mavmission.errors import InputError
-from mavmission.planning.problem import PlanResult, Problem
+from mavmission.planning.problem import PlanResult, Problem, flown_polyline
 from mavmission.world.mapfile import MapSpec
 
 __all__ = ["PLOT_FORMATS", "plot_legs", "plot_plan", "plot_title"]
@@ -54,9 +54,12 @@ def plot_plan(
     *,
     title: str | None = None,
     raw_radii: np.ndarray | None = None,
+    via: Sequence[Sequence[float]] = (),
     world: MapSpec | None = None,
 ) -> None:
     """Render ``problem`` and ``result`` to ``path`` (``.png`` or ``.svg``, by suffix).
+
+    ``via`` (a route's via points) are marked and named ``via[i]``.
 
     ``raw_radii`` (same order as the obstacles) draws each un-inflated circle inside its
     inflated outline. ``world`` (the map) adds its polygons and corridors, each inside its
@@ -77,7 +80,7 @@ def plot_plan(
     n = len(problem.radii)
     if raw_radii is not None and len(raw_radii) != n:
         raise InputError(f"{target}: raw_radii has {len(raw_radii)} values for {n} obstacles")
-    data = _render(problem, result, fmt, title, raw_radii, world)
+    data = _render(problem, result, fmt, title, raw_radii, via, world)
     try:
         write_bytes_atomic(target, data)
     except OSError as exc:
@@ -91,6 +94,14 @@ def plot_title(problem: Problem, result: PlanResult) -> str:
         reason = result.reason if len(result.reason) <= 90 else result.reason[:87] + "..."
         return f"{result.algorithm}: no path ({result.status.value}); lower bound {lb}\n{reason}"
     gap = f", gap x{result.gap:.3f}" if math.isfinite(result.gap) else ""
+    if result.turn_radius:
+        return (
+            f"{result.algorithm}: cost {result.cost:.2f} = flown length "
+            f"{result.flown_length:.2f} + {result.turns} "
+            f"{'turn' if result.turns == 1 else 'turns'} x {result.turn_cost:g} "
+            f"(turn radius {result.turn_radius:g} m)\n"
+            f"lower bound {lb}{gap}; {result.status.value} in {result.time_s:.2f} s"
+        )
     return (
         f"{result.algorithm}: cost {result.cost:.2f} = length {result.length:.2f} + "
         f"{result.turns} {'turn' if result.turns == 1 else 'turns'} x {result.turn_cost:g}\n"
@@ -104,6 +115,7 @@ def _render(
     fmt: str,
     title: str | None,
     raw_radii: np.ndarray | None,
+    via: Sequence[Sequence[float]] = (),
     world: MapSpec | None = None,
 ) -> bytes:
     # Figure without pyplot: no global state, no GUI backend, safe in threads and tests.
@@ -117,6 +129,17 @@ def _render(
     shapes = _world_shapes(world) if world is not None and dim == 2 else None
     for ax, (i, j) in zip(axes, views, strict=True):
         _draw_view(ax, problem, centers, radii, raw_radii, waypoints, i, j, shapes)
+        for k, p in enumerate(via):
+            ax.plot(
+                p[i], p[j], "D", color="#e08e0b", markersize=8, zorder=5,
+                label="via" if k == 0 else None,
+            )  # fmt: skip
+            ax.annotate(
+                f"via[{k}]", (p[i], p[j]), xytext=(5, -11), textcoords="offset points",
+                fontsize=8, color="#a05f00", zorder=6,
+            )  # fmt: skip
+        if via:
+            ax.legend(loc="upper left", fontsize=8)
     if dim == 3:
         axes[0].set_title("top view (x-y)")
         axes[1].set_title("side view (x-z)")
@@ -190,7 +213,29 @@ def _draw_view(
                 zorder=0,
             )
         )
-    if len(waypoints) >= 2:
+    if len(waypoints) >= 2 and problem.turn_radius and len(waypoints) > 2:
+        # Fixed-wing: the polyline thin and dashed, the flown path (legs + arcs) on top.
+        ax.plot(
+            waypoints[:, i],
+            waypoints[:, j],
+            "--o",
+            color=_PATH,
+            markersize=4,
+            linewidth=0.8,
+            alpha=0.6,
+            zorder=4,
+        )
+        flown = flown_polyline(waypoints, problem.turn_radius)
+        ax.plot(
+            flown[:, i],
+            flown[:, j],
+            "-",
+            color=_PATH,
+            linewidth=1.8,
+            zorder=4,
+            label=f"flown (turn radius {problem.turn_radius:g} m)",
+        )
+    elif len(waypoints) >= 2:
         ax.plot(
             waypoints[:, i],
             waypoints[:, j],
@@ -395,8 +440,10 @@ def plot_legs(
     stop_labels: Sequence[str] = (),
     raw_radii: np.ndarray | None = None,
     title: str = "",
+    world: MapSpec | None = None,
 ) -> None:
-    """Draw a mission's legs (2D, local metres) over its obstacles: ``legs`` solid,
+    """Draw a mission's legs (2D, local metres) over its obstacles (circles, and the
+    polygons and corridors of ``world``): ``legs`` solid,
     ``original`` (the legs before a reroute) dashed, ``stops`` as dots named by
     ``stop_labels`` (default: their order).
 
@@ -421,6 +468,8 @@ def plot_legs(
             inner = raw < inflated - 1e-12
             if inner.any():
                 ax.add_collection(_circles(ax, offsets[inner], raw[inner], _RAW, "none", 2))
+    if world is not None and (world.polygons or world.corridors):
+        _draw_shapes(ax, _world_shapes(world))
     points: list[np.ndarray] = []
     for k, line in enumerate(original):
         xy = np.asarray(line, float).reshape(-1, 2)

@@ -24,11 +24,13 @@ from typing import Any
 from pymavlink.dialects.v20 import common as mavlink2
 
 from mavmission.mission.items import MissionItem, MissionType
+from mavmission.mission.readback import readback
 
 __all__ = [
     "DUPLICATE_MODES",
     "FLAVOURS",
     "MISSION_RESULTS",
+    "InvalidItem",
     "Vehicle",
     "VehicleConfig",
     "item_from_message",
@@ -88,8 +90,8 @@ class VehicleConfig:
     flavour: str = "px4"
     sysid: int = 1
     compid: int = 1
-    #: Mission capacity in items; None = flavour default (PX4 SITL 65534, ArduPilot 724,
-    #: which includes the home item at seq 0).
+    #: Mission capacity in items; None = flavour default (PX4 SITL 65534, ArduCopter SITL
+    #: 650, which includes the home item at seq 0).
     capacity: int | None = None
     fence_capacity: int = 64
     rally_capacity: int = 32
@@ -123,12 +125,27 @@ class VehicleConfig:
     unsupported_commands: frozenset[int] = frozenset()
     #: Sent as a STATUSTEXT right after an accepted upload (PX4 feasibility-check style).
     statustext_after_upload: str | None = None
+    #: Test hook: serve downloads the way MAVSDK's mission_raw_server does. Items are
+    #: served only inside a transfer opened by MISSION_REQUEST_LIST, in order: a request
+    #: for an item already sent is answered and moves the transfer back to just after it,
+    #: one further ahead is ignored. After this many repeated requests in a row, or this
+    #: many re-request intervals without a request, the transfer is abandoned, and its
+    #: requests are ignored until the next MISSION_REQUEST_LIST. The heartbeat then says
+    #: MAV_AUTOPILOT_GENERIC, as MAVSDK's server does.
+    abandon_download: int | None = None
+    #: Seconds from the first message a ground station sends until uploads are served, as
+    #: ArduPilot boots when its first client connects: for the first 62 % of it
+    #: MISSION_COUNT gets NO_SPACE and "Only 0 items are supported", then it is ignored
+    #: (ArduCopter SITL: 1.85 s and 2.35 s of ~2.7 s). 0: ready at once.
+    boot_s: float = 0.0
 
     def __post_init__(self) -> None:
         if self.flavour not in FLAVOURS:
             raise ValueError(f"flavour must be one of {FLAVOURS}, got {self.flavour!r}")
         if not 1 <= self.sysid <= 255:
             raise ValueError(f"sysid must be 1..255, got {self.sysid}")
+        if self.abandon_download is not None and self.abandon_download < 1:
+            raise ValueError(f"abandon_download must be >= 1, got {self.abandon_download}")
         if self.duplicates is not None and self.duplicates not in DUPLICATE_MODES:
             raise ValueError(
                 f"duplicates must be one of {DUPLICATE_MODES}, got {self.duplicates!r}"
@@ -144,7 +161,7 @@ class VehicleConfig:
     def mission_capacity(self) -> int:
         if self.capacity is not None:
             return self.capacity
-        return 65534 if self.flavour == "px4" else 724
+        return 65534 if self.flavour == "px4" else 650
 
     @property
     def interval_s(self) -> float:
@@ -181,15 +198,65 @@ class _Upload:
     srtt: float = 0.0
 
 
+@dataclass
+class _Download:
+    """A download transfer in the MAVSDK-like mode (``abandon_download``)."""
+
+    partner: Partner
+    mission_type: int
+    last_at: float
+    next: int = 0
+    repeats: int = 0
+    timeouts: int = 0
+
+
+class InvalidItem(ValueError):
+    """An incoming item the vehicle refuses, with the MAV_MISSION_RESULT that says why."""
+
+    def __init__(self, result: int, text: str) -> None:
+        super().__init__(text)
+        self.result = result
+
+
+_INT32 = 2**31 - 1
+
+
+def _scaled(value: float, scale: float, result: int, seq: int, name: str) -> int:
+    """A float MISSION_ITEM coordinate as its integer wire form, or InvalidItem."""
+    if not math.isfinite(value) or abs(value * scale) > _INT32:
+        raise InvalidItem(result, f"Item {seq}: {name} {value!r} invalid")
+    return round(value * scale)
+
+
 def item_from_message(msg: Message) -> MissionItem:
-    """MissionItem from MISSION_ITEM_INT, or from the deprecated float MISSION_ITEM."""
-    x, y = msg.x, msg.y
+    """MissionItem from MISSION_ITEM_INT, or from the deprecated float MISSION_ITEM.
+
+    Raises :class:`InvalidItem` for coordinates the vehicle cannot hold: a float x/y that
+    is not finite or does not fit the integer form, a latitude beyond ±90° or a longitude
+    beyond ±180° in a global frame, and a non-finite altitude there (PX4 and ArduPilot
+    answer such items with MAV_MISSION_INVALID_PARAM5_X / PARAM6_Y / PARAM7).
+    """
+    x, y, seq, frame = msg.x, msg.y, msg.seq, msg.frame
     if msg.get_type() == "MISSION_ITEM":
-        scale = 1e7 if msg.frame in _GLOBAL_FRAMES else 1e4 if msg.frame in _LOCAL_FRAMES else 1
-        x, y = round(x * scale), round(y * scale)
+        scale = 1e7 if frame in _GLOBAL_FRAMES else 1e4 if frame in _LOCAL_FRAMES else 1
+        x = _scaled(x, scale, mavlink2.MAV_MISSION_INVALID_PARAM5_X, seq, "x")
+        y = _scaled(y, scale, mavlink2.MAV_MISSION_INVALID_PARAM6_Y, seq, "y")
+    if frame in _GLOBAL_FRAMES:
+        if abs(x) > 900_000_000:
+            raise InvalidItem(
+                mavlink2.MAV_MISSION_INVALID_PARAM5_X, f"Item {seq}: latitude {x / 1e7} invalid"
+            )
+        if abs(y) > 1_800_000_000:
+            raise InvalidItem(
+                mavlink2.MAV_MISSION_INVALID_PARAM6_Y, f"Item {seq}: longitude {y / 1e7} invalid"
+            )
+        if not math.isfinite(msg.z):
+            raise InvalidItem(
+                mavlink2.MAV_MISSION_INVALID_PARAM7, f"Item {seq}: altitude {msg.z} invalid"
+            )
     return MissionItem(
-        seq=msg.seq,
-        frame=msg.frame,
+        seq=seq,
+        frame=frame,
         command=msg.command,
         current=msg.current,
         autocontinue=msg.autocontinue,
@@ -211,10 +278,15 @@ class Vehicle:
         self.config = config or VehicleConfig()
         self._lists: dict[int, list[MissionItem]] = {t: [] for t in MissionType}
         self._upload: _Upload | None = None
+        self._download: _Download | None = None
         #: (partner, type, count) of the last accepted upload, to re-ACK a repeated last item.
         self._last_done: tuple[Partner, int, int] | None = None
         self.current_seq = 0
         self.silent = False
+        #: When the first ground-station message arrived (the boot clock starts there).
+        self._first_contact: float | None = None
+        #: (type, seq) -> (stored item, what a download returns for it): see _download_item.
+        self._shown: dict[tuple[int, int], tuple[MissionItem, MissionItem]] = {}
         #: Bumped whenever a stored list changes, so the transport knows when to save.
         self.generation = 0
         self.stats: dict[str, int] = {
@@ -224,6 +296,8 @@ class Vehicle:
             "items_sent": 0,
             "rerequests": 0,
             "ignored_other_target": 0,
+            "downloads_abandoned": 0,
+            "requests_ignored": 0,
         }
 
     # ------------------------------------------------------------------ state queries
@@ -256,14 +330,28 @@ class Vehicle:
         return n
 
     def _download_item(self, mission_type: int, seq: int) -> MissionItem:
-        """One item as a download sends it (O(1): large lists are downloaded item by item)."""
-        if mission_type != MissionType.MISSION:
-            return self._lists[mission_type][seq]
-        if self.is_ardupilot and seq == 0:
-            item = self.home_item()
+        """One item as a download sends it (O(1): large lists are downloaded item by item).
+
+        Each item comes back in the flavour's stored form (mission/readback.py: frames
+        mapped, dropped params 0, ...), as the real autopilots return it; ArduPilot's
+        ``current`` is always 0, PX4's marks the current item.
+        """
+        if self.is_ardupilot and mission_type == MissionType.MISSION and seq == 0:
+            return self.home_item()
+        stored = self._lists[mission_type][seq]
+        cached = self._shown.get((mission_type, seq))
+        if cached is not None and cached[0] is stored:
+            item = cached[1]
         else:
-            item = self._lists[mission_type][seq]
-        return replace(item, current=1 if seq == self.current_seq else 0)
+            item = readback(stored, self.config.flavour)
+            self._shown[(mission_type, seq)] = (stored, item)
+        if (
+            mission_type == MissionType.MISSION
+            and not self.is_ardupilot
+            and seq == self.current_seq
+        ):
+            return replace(item, current=1)
+        return item
 
     def home_item(self) -> MissionItem:
         lat, lon, alt = self.config.home
@@ -291,6 +379,8 @@ class Vehicle:
         autopilot = (
             mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA
             if self.is_ardupilot
+            else mavlink2.MAV_AUTOPILOT_GENERIC
+            if self.config.abandon_download is not None
             else mavlink2.MAV_AUTOPILOT_PX4
         )
         return mavlink2.MAVLink_heartbeat_message(
@@ -342,7 +432,19 @@ class Vehicle:
         if self.silent:
             return []
         partner: Partner = (msg.get_srcSystem(), msg.get_srcComponent())
+        if self._first_contact is None:
+            self._first_contact = now
         return handler(self, msg, partner, now)
+
+    def booting(self, now: float) -> str | None:
+        """``refuse`` or ``ignore`` while the configured boot lasts, else None."""
+        boot = self.config.boot_s
+        if boot <= 0 or self._first_contact is None:
+            return None
+        since = now - self._first_contact
+        if since >= boot:
+            return None
+        return "refuse" if since < 0.62 * boot else "ignore"
 
     def _for_me(self, msg: Message) -> bool:
         if msg.target_system != self.config.sysid:
@@ -353,6 +455,14 @@ class Vehicle:
         mtype, count = msg.mission_type, msg.count
         if mtype not in (0, 1, 2):
             return [self._ack(partner, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)]
+        boot = self.booting(now)
+        if boot == "refuse":  # ArduPilot: mission storage not initialised yet
+            return [
+                self._ack(partner, mavlink2.MAV_MISSION_NO_SPACE, mtype),
+                self._text("Only 0 items are supported"),
+            ]
+        if boot == "ignore":
+            return []
         up = self._upload
         if up is not None and up.partner != partner:
             return [
@@ -391,10 +501,17 @@ class Vehicle:
         return [self._request(up, now)]
 
     def _on_item(self, msg: Message, partner: Partner, now: float) -> list[Message]:
-        item = item_from_message(msg)
+        try:
+            item = item_from_message(msg)
+        except InvalidItem as exc:
+            return self._invalid_item(msg, partner, exc)
         up = self._upload
         if up is None:
             done = self._last_done
+            if self.is_ardupilot:
+                # ArduPilot answers every item outside an upload with ERROR, also a
+                # duplicate that arrives just after its final ACK.
+                return [self._ack(partner, mavlink2.MAV_MISSION_ERROR, item.mission_type)]
             if done is not None and done == (partner, item.mission_type, item.seq + 1):
                 # The final ACK was lost and the GCS repeats its last item: ACK again (PX4).
                 return [self._ack(partner, mavlink2.MAV_MISSION_ACCEPTED, item.mission_type)]
@@ -433,6 +550,16 @@ class Vehicle:
         if up.expected >= up.count or (self.config.early_ack and up.expected >= up.count // 2):
             return self._finish(up, [])
         return [self._request(up, now)]
+
+    def _invalid_item(self, msg: Message, partner: Partner, exc: InvalidItem) -> list[Message]:
+        """An item with coordinates no vehicle can hold: NACKed, never stored. Inside our
+        upload, at the expected seq, it ends the upload as PX4 and ArduPilot do."""
+        up, mtype = self._upload, getattr(msg, "mission_type", 0)
+        if up is not None and up.partner == partner and msg.seq == up.expected:
+            return self._fail(up, exc.result, str(exc))
+        if up is not None and up.partner != partner:
+            return [self._ack(partner, mavlink2.MAV_MISSION_DENIED, mtype)]
+        return [self._ack(partner, exc.result, mtype), self._text(str(exc))]
 
     def _out_of_sequence(
         self, up: _Upload, item: MissionItem, partner: Partner, now: float
@@ -498,7 +625,29 @@ class Vehicle:
         if self._upload is not None:
             return [self._ack(partner, mavlink2.MAV_MISSION_DENIED, mtype)]
         count = self._count(mtype)
+        if self.config.abandon_download is not None:
+            self._download = _Download(partner, mtype, last_at=now)
         return [mavlink2.MAVLink_mission_count_message(partner[0], partner[1], count, mtype)]
+
+    def _in_transfer(self, partner: Partner, mtype: int, seq: int, now: float) -> bool:
+        """MAVSDK-like downloads: whether this request is served (see ``abandon_download``)."""
+        limit = self.config.abandon_download
+        d = self._download
+        if limit is None:
+            return True
+        if d is None or d.partner != partner or d.mission_type != mtype or seq > d.next:
+            self.stats["requests_ignored"] += 1
+            return False
+        if seq < d.next:
+            if d.repeats >= limit:
+                self._download = None
+                self.stats["downloads_abandoned"] += 1
+                return False
+            d.repeats += 1
+        else:
+            d.repeats = 0
+        d.next, d.last_at, d.timeouts = seq + 1, now, 0
+        return True
 
     def _on_request(self, msg: Message, partner: Partner, now: float) -> list[Message]:
         mtype, seq = msg.mission_type, msg.seq
@@ -512,6 +661,8 @@ class Vehicle:
                 self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
                 self._text(f"Requested item {seq} of {count}"),
             ]
+        if not self._in_transfer(partner, mtype, seq, now):
+            return []
         item = self._download_item(mtype, seq)
         self.stats["items_sent"] += 1
         if msg.get_type() == "MISSION_REQUEST":
@@ -563,6 +714,9 @@ class Vehicle:
         return out
 
     def _on_ack(self, msg: Message, partner: Partner, now: float) -> list[Message]:
+        d = self._download
+        if d is not None and d.partner == partner and d.mission_type == msg.mission_type:
+            self._download = None  # the download is over
         up = self._upload
         if up is not None and up.partner == partner and msg.type != mavlink2.MAV_MISSION_ACCEPTED:
             # The ground station cancelled (e.g. OPERATION_CANCELLED): go idle.
@@ -577,6 +731,9 @@ class Vehicle:
                 self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
                 self._text("Cannot clear: mission upload in progress"),
             ]
+        if mtype == _ALL_TYPES and self.is_ardupilot:
+            # ArduPilot has no protocol object for MAV_MISSION_TYPE_ALL: nothing is cleared.
+            return [self._ack(partner, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)]
         if mtype == _ALL_TYPES:
             for t in MissionType:
                 self._store(t, [])
@@ -599,7 +756,11 @@ class Vehicle:
 
     def _on_command_long(self, msg: Message, partner: Partner, now: float) -> list[Message]:
         if msg.command == mavlink2.MAV_CMD_DO_SET_MISSION_CURRENT:
-            ok, out = self._set_current(round(msg.param1))
+            seq = msg.param1
+            if math.isfinite(seq):
+                ok, out = self._set_current(round(seq))
+            else:
+                ok, out = False, [self._text(f"Set current: {seq!r} is not an item number")]
             result = mavlink2.MAV_RESULT_ACCEPTED if ok else mavlink2.MAV_RESULT_DENIED
         else:
             out, result = [], mavlink2.MAV_RESULT_UNSUPPORTED
@@ -612,12 +773,23 @@ class Vehicle:
 
     def next_deadline(self) -> float | None:
         """When :meth:`tick` next has something to do (None: nothing pending)."""
-        if self._upload is None or self.silent:
+        if self.silent:
             return None
-        return self._upload.next_retry
+        d = self._download
+        due = None if d is None else d.last_at + self.config.interval_s
+        if self._upload is None:
+            return due
+        return self._upload.next_retry if due is None else min(due, self._upload.next_retry)
 
     def tick(self, now: float) -> list[Message]:
         """Re-request after silence; give up after ``max_retries`` unanswered re-requests."""
+        d, limit = self._download, self.config.abandon_download
+        if d is not None and limit is not None and now >= d.last_at + self.config.interval_s:
+            d.timeouts += 1
+            d.last_at = now
+            if d.timeouts >= limit:
+                self._download = None
+                self.stats["downloads_abandoned"] += 1
         up = self._upload
         if up is None or self.silent or now < up.next_retry:
             return []

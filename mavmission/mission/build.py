@@ -156,7 +156,8 @@ def build_mission(
                 param3=-1.0,
             )
         )
-    for p in points[1:]:
+    accept = corner_acceptance(points, spec.mission.acceptance_radius, spec.vehicle.turn_radius)
+    for p, radius in zip(points[1:], accept[1:], strict=True):
         rel = altitude_of(p)
         x, y = latlon(p, rel if spec.dim == 2 else p[2])
         items.append(
@@ -164,7 +165,7 @@ def build_mission(
                 seq=0,
                 frame=frame,
                 command=MavCmd.NAV_WAYPOINT,
-                param2=spec.mission.acceptance_radius,
+                param2=radius,
                 param4=_NAN,
                 x=x,
                 y=y,
@@ -349,6 +350,24 @@ def planned_home(mission: Mission) -> tuple[float, float, float]:
     return (0.0, 0.0, 0.0)
 
 
+def corner_acceptance(
+    points: Sequence[Sequence[float]], acceptance: float, turn_radius: float | None
+) -> list[float]:
+    """Acceptance radius per path vertex: ``acceptance``, raised at each corner to its tangent
+    length ``R tan(theta / 2)`` (fixed-wing), so that the autopilot switches to the next leg
+    where the planned arc begins. Rounded up to the centimetre (the planned arc then starts
+    inside the radius)."""
+    if not turn_radius:
+        return [acceptance] * len(points)
+    from mavmission.planning.geometry import tangent_lengths
+
+    out = [acceptance] * len(points)
+    for k, t in enumerate(tangent_lengths(points, turn_radius)):
+        if 0 < k < len(points) - 1 and math.isfinite(t):
+            out[k] = max(acceptance, math.ceil(t * 100.0) / 100.0)
+    return out
+
+
 def _shift_jump(item: MissionItem, delta: int) -> MissionItem:
     if item.command != MavCmd.DO_JUMP:
         return item
@@ -524,9 +543,21 @@ def _exclusion_rings(
                 f"(first: {unfenced[0]}); raise the safety margin to fence them"
             )
     track = shapely.LineString([p[:2] for p in points])
+    # Only zones whose boxes a leg's box meets can be crossed (an STRtree query per leg).
+    boxes = [
+        shapely.box(
+            min(v[0] for v in z.ring),
+            min(v[1] for v in z.ring),
+            max(v[0] for v in z.ring),
+            max(v[1] for v in z.ring),
+        )
+        for z in zones
+    ]
+    legs = [shapely.LineString([a[:2], b[:2]]) for a, b in itertools.pairwise(points)]
+    near = set(shapely.STRtree(boxes).query(legs)[1].tolist()) if boxes else set()
     rings = []
-    for zone in zones:
-        if shapely.Polygon(zone.ring).buffer(-1e-6).intersects(track):
+    for k, zone in enumerate(zones):
+        if k in near and shapely.Polygon(zone.ring).buffer(-1e-6).intersects(track):
             warnings.append(
                 f"the planned path crosses the fence polygon of {zone.labels[0]}; left out of "
                 "the geofence so the vehicle does not breach it on its own route"
