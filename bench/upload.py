@@ -373,6 +373,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--lossy-tries", type=int, help="tries per issue-12 lossy cell (default 50, quick 3)"
     )
+    parser.add_argument(
+        "--lossy-vehicle",
+        choices=("both", "mavsdk-server", "fake"),
+        default="both",
+        help="which issue-12 lossy cell(s) to run (default both)",
+    )
     parser.add_argument("--serve-mavsdk", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--loss", type=float, default=0.0, help=argparse.SUPPRESS)
     parser.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
@@ -400,7 +406,7 @@ def main(argv: list[str] | None = None) -> int:
     clients = ["ours", "mavsdk"]
     lossy_tries = args.lossy_tries or (3 if args.quick else 50)
     if args.lossy_only:
-        return lossy_targets(lossy_tries)
+        return lossy_targets(lossy_tries, args.lossy_vehicle)
 
     print(f"items/s (median of completed tries), completed/tries; {tries} tries per cell")
     header = f"{'vehicle':<14}{'items':>6}{'loss':>6}"
@@ -435,10 +441,10 @@ def main(argv: list[str] | None = None) -> int:
             + (f"; failures: {sorted(set(cell.failures))}" if cell.failures else ""),
             flush=True,
         )
-    return lossy_targets(lossy_tries)
+    return lossy_targets(lossy_tries, args.lossy_vehicle)
 
 
-def lossy_targets(tries: int) -> int:
+def lossy_targets(tries: int, which: str = "both") -> int:
     """Issue 12: 500 items with verification through 10 % loss, 5 % duplication and 5 %
     reordering in both directions, to MAVSDK's server (behind the relay) and to our fake
     serving downloads the way MAVSDK's server does (abandoning them)."""
@@ -448,6 +454,8 @@ def lossy_targets(tries: int) -> int:
         ("our fake, --abandon-download 5", "fake", True),
     ]
     for label, vehicle, abandon in rows:
+        if which not in ("both", vehicle):
+            continue
         cell = run_cell(
             "ours", vehicle, 500, 0.1, tries, verify=True, dup=0.05, reorder=0.05, abandon=abandon
         )

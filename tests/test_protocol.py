@@ -596,3 +596,37 @@ def test_without_resync_an_old_item_is_ignored() -> None:
     for k in range(6):
         op.receive(Item(want[k]))
     assert op.receive(Item(want[2])) == []
+
+
+def test_an_upload_whose_vehicle_stops_asking_announces_the_count_again() -> None:
+    """MAVSDK's server gives an upload up after five unanswered re-requests and then
+    ignores its items: after ``restart_s`` without progress the count goes out again, the
+    vehicle asks from seq 0, and the upload completes within the silence budget."""
+    clock = FakeClock()
+    op = UploadOp(items(4), timing=replace(TIMING, restart_s=2.0), clock=clock)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    resent: list[object] = []
+    while Count(4) not in resent:
+        resent += run_until_timeout(op, clock)
+    assert op.restarts == 1 and clock.now - 1000.0 < TIMING.silence_s
+    assert op.last_acknowledged == 0  # what the vehicle confirmed before is not forgotten
+    for k in range(4):
+        assert op.receive(Request(k)) == [Item(op.items[k])]
+    op.receive(Ack(0))
+    assert op.state is OpState.DONE
+
+
+def test_an_upload_restarts_a_bounded_number_of_times_then_times_out_naming_the_progress() -> None:
+    clock = FakeClock()
+    op = UploadOp(items(4), timing=replace(TIMING, restart_s=0.5, silence_s=60.0), clock=clock)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
+    while not op.finished:
+        if Count(4) in run_until_timeout(op, clock) and op.restarts < 10:
+            op.receive(Request(0))  # asks again after each count, then falls silent again
+    assert op.restarts == UploadOp.MAX_RESTARTS
+    assert "last acknowledged item: seq 0 of 4" in str(op.error)
+    assert "MISSION_COUNT was sent again after silence (3x)" in str(op.error)

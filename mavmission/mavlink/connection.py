@@ -712,9 +712,9 @@ class Connection:
             return MissionRejected(error.result, f"{error}{vehicle_said}") if said else error
         if not isinstance(error, TransferTimeout):
             return error
-        never_answered = (isinstance(op, UploadOp) and op.highest_requested < 0) or (
-            isinstance(op, DownloadOp) and op.count is None
-        )
+        never_answered = (
+            isinstance(op, UploadOp) and op.highest_requested < 0 and not op.restarts
+        ) or (isinstance(op, DownloadOp) and op.count is None)
         text = str(error)
         if never_answered and not self.signing:
             if self.vehicle_signs:

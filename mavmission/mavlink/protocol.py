@@ -177,7 +177,8 @@ class Timing:
     quiet_s: float = 0.6
     #: A download that meets this much silence mid-transfer starts again with
     #: MISSION_REQUEST_LIST (MAVSDK's server abandons a download after five unanswered
-    #: 0.5 s timeouts and then ignores its requests; PX4 gives up after its own timeout).
+    #: 0.5 s timeouts and then ignores its requests; PX4 gives up after its own timeout);
+    #: an upload whose vehicle stopped asking announces its MISSION_COUNT again.
     restart_s: float = 3.0
     #: The shortest retransmission timeout of a download in resync mode (see DownloadOp):
     #: a resend that overtakes a late request makes such a vehicle move its pointer back,
@@ -493,6 +494,7 @@ class UploadOp(Operation):
 
     operation = "upload"
     WINDOW = 4
+    MAX_RESTARTS = 3
 
     def __init__(
         self,
@@ -534,13 +536,17 @@ class UploadOp(Operation):
         self._unanswered = 0
         self._last_item_sent = -1
         self._sent_last = False
+        #: Times the upload was announced again after the vehicle went silent mid-way,
+        #: and the highest seq requested before the last such restart.
+        self.restarts = 0
+        self._peak = -1
 
     @property
     def last_acknowledged(self) -> int:
         """Highest seq the vehicle has implicitly confirmed (by requesting the next); -1: none."""
         if self.state is OpState.DONE:
             return self.count - 1
-        return self.highest_requested - 1
+        return max(self.highest_requested, self._peak) - 1
 
     @property
     def progress(self) -> tuple[int, int]:
@@ -691,6 +697,21 @@ class UploadOp(Operation):
     def _on_timeout(self, now: float) -> list[Message]:
         if self.highest_requested < 0:
             return [Count(self.count, self.mission_type)]
+        if (
+            self._all_sent_at is None
+            and now - self._last_progress >= self.timing.restart_s
+            and self.restarts < self.MAX_RESTARTS
+        ):
+            # The vehicle stopped asking in mid-upload: it has given the transfer up
+            # (MAVSDK's server after five unanswered re-requests, then ignoring our items).
+            # Announce the list again; every vehicle then asks from seq 0.
+            self.restarts += 1
+            self._peak = max(self._peak, self.highest_requested)
+            self.highest_requested = -1
+            self._awaited = 0
+            self._unanswered = 0
+            self._speculated_after = -1
+            return [Count(self.count, self.mission_type)]
         # Unanswered resends widen the burst too: a vehicle that silently ignores our
         # duplicate of k (and, like MAVSDK's server, restarts its re-request timer on it)
         # holds k and waits for k+1, whose request was lost.
@@ -706,18 +727,21 @@ class UploadOp(Operation):
             self.state = OpState.ACK_MISSING
             return
         what = type_name(self.mission_type)
-        if self.highest_requested < 0:
+        highest = max(self.highest_requested, self._peak)
+        if highest < 0:
             detail = (
                 f"the vehicle never requested an item after MISSION_COUNT({self.count}); "
                 "no item was acknowledged"
             )
         else:
-            last = self.highest_requested - 1
+            last = highest - 1
             acked = f"seq {last}" if last >= 0 else "none"
             detail = (
                 f"last acknowledged item: {acked} of {self.count} "
-                f"(the vehicle last asked for seq {self.highest_requested})"
+                f"(the vehicle last asked for seq {highest})"
             )
+            if self.restarts:
+                detail += f"; MISSION_COUNT was sent again after silence ({self.restarts}x)"
         self._fail(
             TransferTimeout(
                 f"upload of the {what} list timed out: no progress for {waited:.1f} s; "
