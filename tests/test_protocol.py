@@ -630,3 +630,25 @@ def test_an_upload_restarts_a_bounded_number_of_times_then_times_out_naming_the_
     assert op.restarts == UploadOp.MAX_RESTARTS
     assert "last acknowledged item: seq 0 of 4" in str(op.error)
     assert "MISSION_COUNT was sent again after silence (3x)" in str(op.error)
+
+
+def test_restarts_that_bring_new_items_are_not_limited_fruitless_ones_are() -> None:
+    """A vehicle that abandons every pass after two new items still delivers the whole
+    list (each pass earns its restart); one that never brings anything new fails."""
+    clock = FakeClock()
+    n = 2 * (DownloadOp.MAX_RESTARTS + 3)
+    want = items(n)
+    op = DownloadOp(timing=replace(TIMING, restart_s=1.0), clock=clock)
+    op.start()
+    out = op.receive(Count(n))
+    limit = 2  # this pass serves items below this seq, then the vehicle abandons it
+    while not op.finished:
+        if out and isinstance(out[0], Request) and out[0].seq < limit:
+            out = op.receive(Item(want[out[0].seq]))
+            continue
+        out = run_until_timeout(op, clock)
+        if RequestList(MissionType.MISSION) in out:
+            limit = op.progress[0] + 2
+            out = op.receive(Count(n))
+    assert op.state is OpState.DONE and op.items == want
+    assert op.restarts > DownloadOp.MAX_RESTARTS

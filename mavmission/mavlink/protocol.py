@@ -756,7 +756,8 @@ class DownloadOp(Operation):
     A vehicle may abandon a download half-way (MAVSDK's server after a few unanswered
     timeouts or repeated requests, PX4 after its protocol timeout) and then ignore the rest
     of it. After ``timing.restart_s`` of silence mid-transfer we therefore start again with
-    MISSION_REQUEST_LIST, at most :attr:`MAX_RESTARTS` times, within the silence budget.
+    MISSION_REQUEST_LIST, within the silence budget; at most :attr:`MAX_RESTARTS` times in a
+    row without a new item (a pass that brings new items earns more).
     PX4 and MAVSDK serve a new transfer only from seq 0, so the items are requested again
     from 0; when the count is unchanged the items already received are kept and every
     re-received item is checked against them (a difference means the list changed: the old
@@ -788,6 +789,9 @@ class DownloadOp(Operation):
         self.opaque_id = 0
         self.resync = resync
         self.restarts = 0
+        #: Restarts since the download last got an item it did not have; new counts.
+        self._fruitless = 0
+        self._recounts = 0
         #: Items of an earlier pass with the same count, checked as they arrive again.
         self._kept: list[MissionItem] = []
         #: Waiting for the MISSION_COUNT that answers a restart's MISSION_REQUEST_LIST.
@@ -840,9 +844,9 @@ class DownloadOp(Operation):
         else:
             # The vehicle's list changed under us (another ground station uploaded, or a
             # hostile peer): never splice two lists; start over with the new count.
-            if self.restarts >= self.MAX_RESTARTS:
+            if self._recounts >= self.MAX_RESTARTS:
                 return self._fail(self._unsettled())
-            self.restarts += 1
+            self._recounts += 1
             self._kept = []
             self.count = msg.count
             self.items = []
@@ -863,6 +867,8 @@ class DownloadOp(Operation):
         if item.seq == n and n < self.count:
             if n < len(self._kept) and not item.same_as(self._kept[n]):
                 self._kept = []  # the list changed since the earlier pass
+            if n >= len(self._kept):
+                self._fruitless = 0  # new ground: this pass was worth its restart
             self.items.append(item)
             self._behind = None
             self._progressed()
@@ -879,7 +885,7 @@ class DownloadOp(Operation):
     def _unsettled(self) -> LinkError:
         return ProtocolError(
             f"download of the {type_name(self.mission_type)} list failed: the vehicle "
-            f"announced a different item count {self.restarts + 1} times during the "
+            f"announced a different item count {self._recounts + 1} times during the "
             "download; its list keeps changing, so nothing was saved"
         )
 
@@ -896,8 +902,12 @@ class DownloadOp(Operation):
     def _on_timeout(self, now: float) -> list[Message]:
         if self.count is None or self._restarting:
             return [RequestList(self.mission_type)]
-        if now - self._last_progress >= self.timing.restart_s and self.restarts < self.MAX_RESTARTS:
+        if (
+            now - self._last_progress >= self.timing.restart_s
+            and self._fruitless < self.MAX_RESTARTS
+        ):
             self.restarts += 1
+            self._fruitless += 1
             self._restarting = True
             self._behind = None
             return [RequestList(self.mission_type)]
