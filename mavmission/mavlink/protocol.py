@@ -179,7 +179,8 @@ class Timing:
     quiet_s: float = 0.6
     #: A download that meets this much silence mid-transfer starts again with
     #: MISSION_REQUEST_LIST (MAVSDK's server abandons a download after five unanswered
-    #: 0.5 s timeouts and then ignores its requests; PX4 gives up after its own timeout).
+    #: 0.5 s timeouts and then ignores its requests; PX4 gives up after its own timeout);
+    #: an upload whose vehicle stopped asking announces its MISSION_COUNT again.
     restart_s: float = 3.0
     #: The shortest retransmission timeout of a download in resync mode (see DownloadOp):
     #: a resend that overtakes a late request makes such a vehicle move its pointer back,
@@ -495,6 +496,7 @@ class UploadOp(Operation):
 
     operation = "upload"
     WINDOW = 4
+    MAX_RESTARTS = 3
 
     def __init__(
         self,
@@ -537,13 +539,17 @@ class UploadOp(Operation):
         self._sent_last = False
         #: How often the last item was sent: more than once, an ERROR may answer a duplicate.
         self._last_sends = 0
+        #: Times the upload was announced again after the vehicle went silent mid-way,
+        #: and the highest seq requested before the last such restart.
+        self.restarts = 0
+        self._peak = -1
 
     @property
     def last_acknowledged(self) -> int:
         """Highest seq the vehicle has implicitly confirmed (by requesting the next); -1: none."""
         if self.state is OpState.DONE:
             return self.count - 1
-        return self.highest_requested - 1
+        return max(self.highest_requested, self._peak) - 1
 
     @property
     def progress(self) -> tuple[int, int]:
@@ -702,6 +708,21 @@ class UploadOp(Operation):
     def _on_timeout(self, now: float) -> list[Message]:
         if self.highest_requested < 0:
             return [Count(self.count, self.mission_type)]
+        if (
+            self._all_sent_at is None
+            and now - self._last_progress >= self.timing.restart_s
+            and self.restarts < self.MAX_RESTARTS
+        ):
+            # The vehicle stopped asking in mid-upload: it has given the transfer up
+            # (MAVSDK's server after five unanswered re-requests, then ignoring our items).
+            # Announce the list again; every vehicle then asks from seq 0.
+            self.restarts += 1
+            self._peak = max(self._peak, self.highest_requested)
+            self.highest_requested = -1
+            self._awaited = 0
+            self._unanswered = 0
+            self._last_resent = -1
+            return [Count(self.count, self.mission_type)]
         # Unanswered resends widen the burst too: a vehicle that silently ignores our
         # duplicate of k (and, like MAVSDK's server, restarts its re-request timer on it)
         # holds k and waits for k+1, whose request was lost.
@@ -718,18 +739,21 @@ class UploadOp(Operation):
             self.state = OpState.ACK_MISSING
             return
         what = type_name(self.mission_type)
-        if self.highest_requested < 0:
+        highest = max(self.highest_requested, self._peak)
+        if highest < 0:
             detail = (
                 f"the vehicle never requested an item after MISSION_COUNT({self.count}); "
                 "no item was acknowledged"
             )
         else:
-            last = self.highest_requested - 1
+            last = highest - 1
             acked = f"seq {last}" if last >= 0 else "none"
             detail = (
                 f"last acknowledged item: {acked} of {self.count} "
-                f"(the vehicle last asked for seq {self.highest_requested})"
+                f"(the vehicle last asked for seq {highest})"
             )
+            if self.restarts:
+                detail += f"; MISSION_COUNT was sent again after silence ({self.restarts}x)"
         self._fail(
             TransferTimeout(
                 f"upload of the {what} list timed out: no progress for {waited:.1f} s; "
@@ -744,7 +768,8 @@ class DownloadOp(Operation):
     A vehicle may abandon a download half-way (MAVSDK's server after a few unanswered
     timeouts or repeated requests, PX4 after its protocol timeout) and then ignore the rest
     of it. After ``timing.restart_s`` of silence mid-transfer we therefore start again with
-    MISSION_REQUEST_LIST, at most :attr:`MAX_RESTARTS` times, within the silence budget.
+    MISSION_REQUEST_LIST, within the silence budget; at most :attr:`MAX_RESTARTS` times in a
+    row without a new item (a pass that brings new items earns more).
     PX4 and MAVSDK serve a new transfer only from seq 0, so the items are requested again
     from 0; when the count is unchanged the items already received are kept and every
     re-received item is checked against them (a difference means the list changed: the old
@@ -785,6 +810,9 @@ class DownloadOp(Operation):
         self.opaque_id = 0
         self.resync = resync
         self.restarts = 0
+        #: Restarts since the download last got an item it did not have; new counts.
+        self._fruitless = 0
+        self._recounts = 0
         #: Items of an earlier pass with the same count, checked as they arrive again.
         self._kept: list[MissionItem] = []
         #: Waiting for the MISSION_COUNT that answers a restart's MISSION_REQUEST_LIST.
@@ -858,9 +886,9 @@ class DownloadOp(Operation):
         else:
             # The vehicle's list changed under us (another ground station uploaded, or a
             # hostile peer): never splice two lists; start over with the new count.
-            if self.restarts >= self.MAX_RESTARTS:
+            if self._recounts >= self.MAX_RESTARTS:
                 return self._fail(self._unsettled())
-            self.restarts += 1
+            self._recounts += 1
             self._kept = []
             self.count = msg.count
             self.items = []
@@ -881,6 +909,8 @@ class DownloadOp(Operation):
         if item.seq == n and n < self.count:
             if n < len(self._kept) and not item.same_as(self._kept[n]):
                 self._kept = []  # the list changed since the earlier pass
+            if n >= len(self._kept):
+                self._fruitless = 0  # new ground: this pass was worth its restart
             self.items.append(item)
             self._behind = None
             self._progressed()
@@ -897,7 +927,7 @@ class DownloadOp(Operation):
     def _unsettled(self) -> LinkError:
         return ProtocolError(
             f"download of the {type_name(self.mission_type)} list failed: the vehicle "
-            f"announced a different item count {self.restarts + 1} times during the "
+            f"announced a different item count {self._recounts + 1} times during the "
             "download; its list keeps changing, so nothing was saved"
         )
 
@@ -914,8 +944,12 @@ class DownloadOp(Operation):
     def _on_timeout(self, now: float) -> list[Message]:
         if self.count is None or self._restarting:
             return [RequestList(self.mission_type)]
-        if now - self._last_progress >= self.timing.restart_s and self.restarts < self.MAX_RESTARTS:
+        if (
+            now - self._last_progress >= self.timing.restart_s
+            and self._fruitless < self.MAX_RESTARTS
+        ):
             self.restarts += 1
+            self._fruitless += 1
             self._restarting = True
             self._behind = None
             return [RequestList(self.mission_type)]
