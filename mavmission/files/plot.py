@@ -245,17 +245,17 @@ def _draw_view(
             linewidth=1.8,
             zorder=4,
         )
-        if len(waypoints) <= _MAX_LABELS:
-            for k, p in enumerate(waypoints):
-                ax.annotate(
-                    str(k),
-                    (p[i], p[j]),
-                    xytext=(4, 4),
-                    textcoords="offset points",
-                    fontsize=8,
-                    color=_PATH,
-                    zorder=6,
-                )
+    if len(waypoints) >= 2 and len(waypoints) <= _MAX_LABELS:
+        for k, p in enumerate(waypoints):
+            ax.annotate(
+                str(k),
+                (p[i], p[j]),
+                xytext=(4, 4),
+                textcoords="offset points",
+                fontsize=8,
+                color=_PATH,
+                zorder=6,
+            )
     start, goal = problem.start, problem.goal
     ax.plot(start[i], start[j], "o", color="#1e9e3a", markersize=9, zorder=5, label="start")
     ax.plot(goal[i], goal[j], "*", color="#d62728", markersize=14, zorder=5, label="goal")
