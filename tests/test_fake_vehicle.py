@@ -380,7 +380,8 @@ def test_upload_through_any_loss_pattern_stores_exactly_what_was_sent(
     """Whatever packets get lost, a resending GCS ends with the vehicle holding its items.
 
     Scripted: each packet in either direction is dropped when the next entry of ``losses``
-    is True; the GCS resends its last packet after 0.1 s of silence.
+    is True; the GCS resends its last packet after 0.1 s of silence, until the vehicle says
+    the upload is over (ACCEPTED, or on ArduPilot an ERROR for an item after its final ACK).
     """
     v = Vehicle(VehicleConfig(flavour=flavour, max_retries=1000))
     items = [waypoint(i) for i in range(n)]
@@ -401,6 +402,14 @@ def test_upload_through_any_loss_pattern_stores_exactly_what_was_sent(
             continue
         msg = inbox.pop(0)
         if msg.get_type() == "MISSION_ACK" and msg.type == mavlink2.MAV_MISSION_ACCEPTED:
+            break
+        if (
+            flavour == "ardupilot"
+            and msg.get_type() == "MISSION_ACK"
+            and msg.type == mavlink2.MAV_MISSION_ERROR
+        ):
+            # ArduPilot answers an item resent after its final ACK (which was lost) with
+            # ERROR: no upload in progress. A GCS then reads the list back to decide.
             break
         if msg.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
             last = item_msg(items[msg.seq])
