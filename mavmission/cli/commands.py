@@ -380,17 +380,25 @@ def _cmd_upload(args: argparse.Namespace) -> int:
         f"uploaded {lists} items to system {report.target_system} ({report.firmware}) on "
         f"{report.url}: {check} ({report.seconds:.2f} s)"
     )
+    _print_upload_notes(report, "")
+    return EXIT_OK
+
+
+def _print_upload_notes(report: Any, indent: str) -> None:
+    """What an upload report says beyond its headline: lost final ACKs that the read-back
+    settled, the vehicle's dropped values, and its STATUSTEXT."""
+    from mavmission.mavlink.protocol import type_name
+
     for r in report.lists:
         if r.ack_lost:
             print(
-                f"note: the final MISSION_ACK for the {type_name(r.mission_type)} list was lost; "
-                "the read-back matched, so the upload is complete"
+                f"{indent}note: the final MISSION_ACK for the {type_name(r.mission_type)} list "
+                "was lost; the read-back matched, so the upload is complete"
             )
     for note in report.warnings:
-        print(f"warning: {note}")
+        print(f"{indent}warning: {note}")
     for text in report.statustext:
-        print(f"vehicle: {text}")
-    return EXIT_OK
+        print(f"{indent}vehicle: {text}")
 
 
 def _cmd_download(args: argparse.Namespace) -> int:
@@ -818,16 +826,7 @@ def _print_job(source: str, report: Any, *, dry_run: bool) -> None:
             f"  uploaded: {lists} items to system {u.target_system} ({u.firmware}) on {u.url}, "
             f"{check}, {u.seconds:.2f} s"
         )
-        for x in u.lists:
-            if x.ack_lost:
-                print(
-                    f"  note: the final MISSION_ACK for the {type_name(x.mission_type)} list "
-                    "was lost; the read-back matched, so the upload is complete"
-                )
-        for note in u.warnings:
-            print(f"  warning: {note}")
-        for text in u.statustext:
-            print(f"  vehicle: {text}")
+        _print_upload_notes(u, "  ")
     elif dry_run:
         print("  upload: skipped (--dry-run)")
 
