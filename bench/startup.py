@@ -6,7 +6,12 @@ rows alike, median of ``--tries`` runs each:
 - ``mavmission validate MAP`` within 1.5x of ``python -c "import numpy, yaml"``;
 - ``mavmission plan MAP --json`` wall time within its own planning time (``time_s``) + 0.35 s.
 
-Usage: python bench/startup.py [--map missions/demo.yaml] [--tries 9]
+Python's bytecode cache decides much of a cold start: without ``__pycache__`` every run
+compiles our ~20 modules again. ``pip install`` writes that cache, and so does any run unless
+``PYTHONDONTWRITEBYTECODE`` is set (as on the development machine). The table says which case
+it measured; ``--compile`` writes the cache first, as an install does.
+
+Usage: python bench/startup.py [--map missions/demo.yaml] [--tries 9] [--compile]
 """
 
 from __future__ import annotations
@@ -41,11 +46,32 @@ def timed(cmd: list[str]) -> tuple[float, str]:
     return wall, out.stdout
 
 
+def bytecode_state() -> str:
+    """Whether the runs read mavmission from cached bytecode or compiled it each time."""
+    import importlib.util
+
+    sources = sorted((ROOT / "mavmission").rglob("*.py"))
+    cached = sum(Path(importlib.util.cache_from_source(str(p))).exists() for p in sources)
+    writes = (
+        "not written (PYTHONDONTWRITEBYTECODE set)"
+        if os.environ.get("PYTHONDONTWRITEBYTECODE")
+        else "written on first run"
+    )
+    return f"cached for {cached} of {len(sources)} modules; cache {writes}"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--map", default="missions/demo.yaml")
     parser.add_argument("--tries", type=int, default=9)
+    parser.add_argument(
+        "--compile", action="store_true", help="write mavmission's bytecode cache first"
+    )
     args = parser.parse_args()
+    if args.compile:
+        import compileall
+
+        compileall.compile_dir(str(ROOT / "mavmission"), quiet=1)
     cli = mavmission_cmd()
     rows: dict[str, list[float]] = {"reference": [], "validate": [], "plan": [], "planning": []}
     for _ in range(args.tries):
@@ -57,6 +83,7 @@ def main() -> int:
     med = {k: statistics.median(v) for k, v in rows.items()}
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"CLI start-up, {args.map}, median of {args.tries} interleaved runs, load {load:.2f}")
+    print(f"mavmission bytecode: {bytecode_state()}")
     print()
     print("| command | wall s | target | met |")
     print("|---|---|---|---|")

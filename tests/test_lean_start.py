@@ -22,6 +22,11 @@ HEAVY = (
     "pymap3d",
     "shapely",
     "distributed",
+    # Our own parsers and writers: only the files a command reads or writes.
+    "mavmission.files.qgcplan",
+    "mavmission.files.wpl",
+    "mavmission.files.geojson",
+    "mavmission.world.imports",
 )
 
 PROBE = """
@@ -55,6 +60,11 @@ def test_validate_loads_nothing_heavy() -> None:
 def test_plan_json_on_a_small_2d_map_needs_no_scipy_matplotlib_or_pymavlink() -> None:
     # pymap3d converts the path to latitudes and longitudes: the job needs it.
     assert loaded_by("plan", "missions/demo.yaml", "--json") == ["pymap3d"]
+
+
+def test_plan_writes_load_only_their_own_writer(tmp_path: Path) -> None:
+    loaded = loaded_by("plan", "missions/demo.yaml", "-o", str(tmp_path / "m.plan"))
+    assert loaded == ["mavmission.files.qgcplan", "pymap3d"]
 
 
 def test_plot_brings_matplotlib_only_when_asked(tmp_path: Path) -> None:

@@ -69,13 +69,15 @@ def _add_validate(sub: argparse._SubParsersAction[_Parser]) -> None:
 def _cmd_validate(args: argparse.Namespace) -> int:
     import os
 
-    from mavmission.world.imports import IMPORT_SUFFIXES, load_obstacles
+    from mavmission.world import IMPORT_SUFFIXES
     from mavmission.world.mapfile import load_map
 
     status = EXIT_OK
     for path in args.maps:
         try:
             if os.path.splitext(path)[1].lower() in IMPORT_SUFFIXES:
+                from mavmission.world.imports import load_obstacles
+
                 layer = load_obstacles(path, corridor_radius=args.corridor_radius)
                 notes = [f"{path}: {n}" for n in layer.notes]
                 print(f"{path}: ok: {layer.summary()}" + _noted(notes))
@@ -767,7 +769,6 @@ def _plan_map(args: argparse.Namespace) -> Any:
     """The map to plan: MAP.yaml, or one made from --start/--goal/--altitude; plus every
     --obstacles file."""
     from mavmission.errors import InputError
-    from mavmission.world.imports import bare_map, load_obstacles, with_layers
     from mavmission.world.mapfile import load_map
 
     points = {"--start": args.start, "--goal": args.goal, "--altitude": args.altitude}
@@ -779,6 +780,8 @@ def _plan_map(args: argparse.Namespace) -> Any:
                 f"and altitude); drop {args.map} or {' and '.join(given)}"
             )
         spec = load_map(args.map)
+        if not args.obstacles:
+            return spec  # the importers (and their parsers) load only when a layer needs them
     else:
         missing = [k for k, v in points.items() if v is None]
         if missing:
@@ -786,7 +789,11 @@ def _plan_map(args: argparse.Namespace) -> Any:
                 f"plan needs a map file, or --start, --goal and --altitude "
                 f"(missing {', '.join(missing)})"
             )
+        from mavmission.world.imports import bare_map
+
         spec = bare_map(args.start, args.goal, args.altitude)
+    from mavmission.world.imports import load_obstacles, with_layers
+
     layers = [
         load_obstacles(path, spec.origin, corridor_radius=args.corridor_radius)
         for path in args.obstacles

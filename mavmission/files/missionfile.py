@@ -236,16 +236,19 @@ def export_files(
 
     The .plan and WPL outputs are written in their own format whatever their suffix.
     """
-    from mavmission.files.geojson import to_geojson
-    from mavmission.files.qgcplan import to_plan
-    from mavmission.files.wpl import to_wpl
-
+    # Each writer is imported only when its file is asked for: a bare `plan --json` loads none.
     outputs: list[tuple[str, str]] = []
     if plan is not None:
+        from mavmission.files.qgcplan import to_plan
+
         outputs.append((os.fspath(plan), to_plan(mission)))
     if wpl is not None:
+        from mavmission.files.wpl import to_wpl
+
         outputs.append((os.fspath(wpl), to_wpl(mission)))
     if geojson is not None:
+        from mavmission.files.geojson import to_geojson
+
         outputs.append((os.fspath(geojson), to_geojson(spec, path, mission)))
     for target, text in outputs:
         write_output(target, text)

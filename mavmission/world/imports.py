@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from mavmission.errors import MapError
+from mavmission.world import IMPORT_SUFFIXES  # file suffix -> reader
 from mavmission.world.mapfile import (
     MAX_FILE_BYTES,
     MAX_OBSTACLES,
@@ -47,8 +48,6 @@ __all__ = [
     "with_layers",
 ]
 
-#: File suffix -> reader.
-IMPORT_SUFFIXES = {".geojson": "geojson", ".json": "geojson", ".kml": "kml", ".plan": "plan"}
 #: A shape further than this from the origin is refused: the file is for another place, or
 #: its latitude and longitude are swapped (the common GeoJSON mistake).
 MAX_DISTANCE_M = 100_000.0
