@@ -41,9 +41,22 @@ class PointIndex:
             n = len(p)
             if n < 2:
                 return np.zeros((0, 2), dtype=np.intp)
-            d2 = ((p[:, None, :] - p[None, :, :]) ** 2).sum(axis=2)
-            i, j = np.nonzero(np.triu(d2 <= r * r, k=1))
-            pairs = np.stack([i, j], axis=1).astype(np.intp)
+            # Sweep along x: only points within r in x are candidates, so the work grows
+            # with the pairs found, not with n squared.
+            order = np.argsort(p[:, 0], kind="stable")
+            xs = p[order, 0]
+            ends = np.searchsorted(xs, xs + r, side="right")
+            counts = np.maximum(ends - np.arange(n) - 1, 0)
+            first = np.repeat(np.arange(n), counts)
+            offset = np.arange(len(first)) - np.repeat(np.cumsum(counts) - counts, counts)
+            a, b = order[first], order[first + 1 + offset]
+            d2 = np.zeros(len(first))
+            for axis in range(p.shape[1]):
+                delta = p[a, axis] - p[b, axis]
+                d2 += delta * delta
+            near = d2 <= r * r
+            a, b = a[near], b[near]
+            pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1).astype(np.intp)
         if len(pairs) == 0:
             return np.zeros((0, 2), dtype=np.intp)
         order = np.lexsort((pairs[:, 1], pairs[:, 0]))

@@ -42,7 +42,6 @@ from mavmission.planning.lowerbound import (
     length_bound_3d,
     min_turns_2d,
 )
-from mavmission.planning.neighbours import SMALL_N
 from mavmission.planning.problem import PlanResult, PlanStatus, Point, Problem
 from mavmission.planning.spatial import FreeSpace, Obstacles
 
@@ -493,20 +492,19 @@ def _geodesic_fields(obs: Obstacles, grid: tuple[Vec, float, Vec], roots: list[V
     nx, ny = int(shape[0]), int(shape[1])
     ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     centers = np.stack([lo[0] + (ix.ravel() + 0.5) * cs, lo[1] + (iy.ravel() + 0.5) * cs], axis=1)
-    free = obs.in_box_many(centers)
-    if obs.n > SMALL_N:
-        from scipy.spatial import cKDTree
-
-        pairs = cKDTree(centers).sparse_distance_matrix(
-            cKDTree(obs.c), obs.rmax, output_type="coo_matrix"
-        )
-        inside = pairs.data < obs.r[pairs.col]
-        free[pairs.row[inside]] = False
-    elif obs.n:
-        for k in range(0, obs.n, 64):
-            c, r = obs.c[k : k + 64], obs.r[k : k + 64]
-            d = np.sqrt(((centers[:, None, :] - c[None, :, :]) ** 2).sum(axis=2))
-            free &= ~(d < r).any(axis=1)
+    open_cells = obs.in_box_many(centers).reshape(nx, ny)
+    # Each disc blots out the cell centres inside it, looked up in its own bounding box of
+    # cells: work in proportion to the area covered, with no tree to build or import.
+    xs, ys = lo[0] + (np.arange(nx) + 0.5) * cs, lo[1] + (np.arange(ny) + 0.5) * cs
+    i0 = np.clip(np.floor((obs.c[:, 0] - obs.r - lo[0]) / cs).astype(int), 0, nx)
+    i1 = np.clip(np.ceil((obs.c[:, 0] + obs.r - lo[0]) / cs).astype(int) + 1, 0, nx)
+    j0 = np.clip(np.floor((obs.c[:, 1] - obs.r - lo[1]) / cs).astype(int), 0, ny)
+    j1 = np.clip(np.ceil((obs.c[:, 1] + obs.r - lo[1]) / cs).astype(int) + 1, 0, ny)
+    for k in np.nonzero((i1 > i0) & (j1 > j0))[0].tolist():
+        dx = xs[i0[k] : i1[k], None] - obs.c[k, 0]
+        dy = ys[None, j0[k] : j1[k]] - obs.c[k, 1]
+        open_cells[i0[k] : i1[k], j0[k] : j1[k]] &= np.sqrt(dx * dx + dy * dy) >= obs.r[k]
+    free = open_cells.ravel()
     out = []
     for root in roots:
         cell = np.clip(((root - lo) / cs).astype(int), 0, shape - 1)
