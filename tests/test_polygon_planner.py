@@ -7,9 +7,11 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mavmission.planning.dispatch import plan
-from mavmission.planning.polyworld import PolyWorld
+from mavmission.planning.polyworld import PolyWorld, _capsule_intervals
 from mavmission.planning.problem import PlanStatus, Problem
 from mavmission.world.mapfile import parse_map
 
@@ -167,3 +169,51 @@ def test_zero_inflation_goes_around_a_polygon_touching_it() -> None:
     # Over the corners (-1, 3) and (1, 3): two tangents and the top edge.
     exact = 2 * math.hypot(9.0, 1.6) + 2.0
     assert result.stats["length_bound"] == pytest.approx(exact, abs=1e-6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(0.2, 9.0), st.integers(3, 7)),
+        min_size=1,
+        max_size=25,
+    ),
+    st.integers(0, 2**32 - 1),
+)
+def test_the_ray_walk_finds_the_first_capsule_a_brute_force_finds(
+    shapes: list[tuple[float, float, float, int]], seed: int
+) -> None:
+    # free_length walks the grid a few cells per round; every capsule tried against every
+    # ray must give the same first hit, to the bit.
+    lines = []
+    for x, y, size, sides in shapes:
+        ring = [
+            [
+                round(x + size * math.cos(2 * math.pi * k / sides), 3),
+                round(y + size * math.sin(2 * math.pi * k / sides), 3),
+            ]
+            for k in range(sides)
+        ]
+        lines.append(f"  - {{polygon: {ring}}}\n")
+    world = PolyWorld(problem("obstacles:\n" + "".join(lines), "[-60, -60]", "[60, 60]"))
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(world.search_lo, world.search_hi, (200, 2))
+    ang = rng.uniform(0, 2 * math.pi, 200)
+    u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    cap = rng.choice([np.inf, 3.0, 30.0], 200)
+    got = world.free_length(p, u, cap)
+    want = np.minimum(cap, world._box_exit(p, u))
+    for k in range(200):
+        n = world.n
+        lo, hi = _capsule_intervals(
+            np.repeat(p[k : k + 1], n, 0),
+            np.repeat(u[k : k + 1], n, 0),
+            world.a,
+            world.e,
+            world.length,
+            world.rho,
+        )
+        hit = (hi > 0) & (lo < want[k])
+        if hit.any():
+            want[k] = min(want[k], float(np.maximum(lo[hit], 0.0).min()))
+    assert np.array_equal(got, want)

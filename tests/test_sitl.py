@@ -44,6 +44,8 @@ needs_ap = pytest.mark.skipif(AP is None, reason=f"{ARDUPILOT_ENV} is not set")
 needs_px4 = pytest.mark.skipif(PX4 is None, reason=f"{PX4_ENV} is not set")
 #: Lossy runs per autopilot (``MAVMISSION_SITL_LOSSY_RUNS``; the issue asks for 50).
 LOSSY_RUNS = int(os.environ.get("MAVMISSION_SITL_LOSSY_RUNS", "3"))
+#: Items per lossy run (``MAVMISSION_SITL_LOSSY_ITEMS``; the issue's relay target is 500).
+LOSSY_ITEMS = int(os.environ.get("MAVMISSION_SITL_LOSSY_ITEMS", "100"))
 PASSPHRASE = "mavmission-sitl-test"
 
 
@@ -154,7 +156,7 @@ class TestArduPilot:
         assert "downloaded 0 mission, 0 fence, 0 rally" in out
 
     def test_lossy_link_uploads_verify(self, ap: Sitl, tmp_path: Path) -> None:
-        plan = write_plan(tmp_path, 100)
+        plan = write_plan(tmp_path, LOSSY_ITEMS)
         verified = 0
         for run in range(LOSSY_RUNS):
             spec = FaultSpec(loss=0.1, dup=0.05, reorder=0.05, seed=100 + run)
@@ -165,7 +167,7 @@ class TestArduPilot:
                 tail = (result.stdout + result.stderr).strip()[-300:]
                 print(f"run {run}: exit {result.returncode} {tail}")
                 print(relay.stats)
-        print(f"ArduPilot lossy: {verified}/{LOSSY_RUNS} verified")
+        print(f"ArduPilot lossy, {LOSSY_ITEMS} items: {verified}/{LOSSY_RUNS} verified")
         assert verified == LOSSY_RUNS
 
     def test_signing_key_set_then_required_on_serial1(self, ap: Sitl, tmp_path: Path) -> None:
@@ -255,7 +257,7 @@ class TestPx4:
         assert "downloaded 0 mission, 0 fence, 0 rally" in out
 
     def test_lossy_link_uploads_verify(self, px4: Sitl, tmp_path: Path) -> None:
-        plan = write_plan(tmp_path, 100)
+        plan = write_plan(tmp_path, LOSSY_ITEMS)
         verified = 0
         for run in range(LOSSY_RUNS):
             spec = FaultSpec(loss=0.1, dup=0.05, reorder=0.05, seed=200 + run)
@@ -266,7 +268,7 @@ class TestPx4:
                 tail = (result.stdout + result.stderr).strip()[-300:]
                 print(f"run {run}: exit {result.returncode} {tail}")
                 print(relay.stats)
-        print(f"PX4 lossy: {verified}/{LOSSY_RUNS} verified")
+        print(f"PX4 lossy, {LOSSY_ITEMS} items: {verified}/{LOSSY_RUNS} verified")
         assert verified == LOSSY_RUNS
 
     def test_signing_key_set_then_required(self, px4: Sitl, tmp_path: Path) -> None:

@@ -42,6 +42,8 @@ LB_FLOOR = 1e-9
 REGISTER_PAD = 1.0
 #: Segments whose bounding box covers at most this many grid cells are checked densely.
 DENSE_CELLS = 48
+#: The grid walk of :meth:`PolyWorld.free_length` takes at most this many cells per round.
+WALK_CELLS = 8
 
 
 class PolyWorld:
@@ -277,33 +279,50 @@ class PolyWorld:
         ix, iy = cell[:, 0].copy(), cell[:, 1].copy()
         tnx, tny = tnext[:, 0].copy(), tnext[:, 1].copy()
         starts, items = (self.cell_start, self.cell_items) if index is None else index
+        # The walk takes 1, 2, 4, ... cells per ray per round (at most WALK_CELLS): a round's
+        # numpy calls cost more than its arithmetic, and most rays stop within a few cells.
+        # Looking at cells past the first hit is exact: every capsule met is a true hit, and
+        # the answer is the least.
+        per_round = 1
+        t_in = np.zeros(m)  # where each ray enters the cell it is in
         while len(act):
-            cid = ix[act] * self.ny + iy[act]
+            ray_parts, cid_parts = [], []
+            walking = act
+            for _ in range(per_round):
+                ray_parts.append(walking)
+                cid_parts.append(ix[walking] * self.ny + iy[walking])
+                ex = tnx[walking] <= tny[walking]
+                t_leave = np.minimum(tnx[walking], tny[walking])
+                t_in[walking] = t_leave
+                ax = walking[ex]
+                ay = walking[~ex]
+                ix[ax] += step[ax, 0]
+                tnx[ax] += tdelta[ax, 0]
+                iy[ay] += step[ay, 1]
+                tny[ay] += tdelta[ay, 1]
+                go = (t_leave < best[walking]) & (ix[walking] >= 0) & (ix[walking] < self.nx)
+                go &= (iy[walking] >= 0) & (iy[walking] < self.ny)
+                walking = walking[go]
+                if not len(walking):
+                    break
+            cells_ray = np.concatenate(ray_parts)
+            cid = np.concatenate(cid_parts)
             s0 = starts[cid]
             cnt = starts[cid + 1] - s0
             total = int(cnt.sum())
             if total:
-                ray = np.repeat(act, cnt)
+                ray = np.repeat(cells_ray, cnt)
                 ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)
                 it = items[ent]
-                if len(it):
-                    lo, hi = _capsule_intervals(
-                        p[ray], u[ray], self.a[it], self.e[it], self.length[it], rho_all[it]
-                    )
-                    hit = (hi > 0) & (lo < best[ray])
-                    if hit.any():
-                        np.minimum.at(best, ray[hit], np.maximum(lo[hit], 0.0))
-            ex = tnx[act] <= tny[act]
-            t_leave = np.minimum(tnx[act], tny[act])
-            ax = act[ex]
-            ay = act[~ex]
-            ix[ax] += step[ax, 0]
-            tnx[ax] += tdelta[ax, 0]
-            iy[ay] += step[ay, 1]
-            tny[ay] += tdelta[ay, 1]
-            go = (t_leave < best[act]) & (ix[act] >= 0) & (ix[act] < self.nx)
-            go &= (iy[act] >= 0) & (iy[act] < self.ny)
-            act = act[go]
+                lo, hi = _capsule_intervals(
+                    p[ray], u[ray], self.a[it], self.e[it], self.length[it], rho_all[it]
+                )
+                hit = (hi > 0) & (lo < best[ray])
+                if hit.any():
+                    np.minimum.at(best, ray[hit], np.maximum(lo[hit], 0.0))
+            # A ray still walking goes on only while its next cell starts before its best hit.
+            act = walking[t_in[walking] < best[walking]]
+            per_round = min(2 * per_round, WALK_CELLS)
         return best
 
     def subgrid(self, active: Vec) -> tuple[Vec, Vec]:
