@@ -202,6 +202,11 @@ def test_the_ray_walk_finds_the_first_capsule_a_brute_force_finds(
     u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
     cap = rng.choice([np.inf, 3.0, 30.0], 200)
     got = world.free_length(p, u, cap)
+    # A few rays at a time take the plain-Python walk: the same answers.
+    few = np.concatenate(
+        [world.free_length(p[k : k + 5], u[k : k + 5], cap[k : k + 5]) for k in range(0, 200, 5)]
+    )
+    assert np.array_equal(few, got)
     want = np.minimum(cap, world._box_exit(p, u))
     for k in range(200):
         n = world.n

@@ -44,6 +44,8 @@ REGISTER_PAD = 1.0
 DENSE_CELLS = 48
 #: The grid walk of :meth:`PolyWorld.free_length` takes at most this many cells per round.
 WALK_CELLS = 8
+#: Up to this many rays, :meth:`PolyWorld.free_length` steps through the grid in plain Python.
+SCALAR_RAYS = 16
 
 
 class PolyWorld:
@@ -283,6 +285,10 @@ class PolyWorld:
         # numpy calls cost more than its arithmetic, and most rays stop within a few cells.
         # Looking at cells past the first hit is exact: every capsule met is a true hit, and
         # the answer is the least.
+        if m <= SCALAR_RAYS:
+            return self._walk_few(
+                p, u, best, act, cell, step, tdelta, tnext, rho_all, starts, items
+            )
         per_round = 1
         t_in = np.zeros(m)  # where each ray enters the cell it is in
         while len(act):
@@ -322,6 +328,74 @@ class PolyWorld:
                     np.minimum.at(best, ray[hit], np.maximum(lo[hit], 0.0))
             # A ray still walking goes on only while its next cell starts before its best hit.
             act = walking[t_in[walking] < best[walking]]
+            per_round = min(2 * per_round, WALK_CELLS)
+        return best
+
+    def _walk_few(
+        self,
+        p: Vec,
+        u: Vec,
+        best: Vec,
+        act: Vec,
+        cell: Vec,
+        step: Vec,
+        tdelta: Vec,
+        tnext: Vec,
+        rho_all: Vec,
+        starts: Vec,
+        items: Vec,
+    ) -> Vec:
+        """:meth:`free_length`'s walk for a few rays: the same cells, stepped in plain Python
+        (a numpy call per step costs more than the step), the capsules still in numpy."""
+        ny, nx = self.ny, self.nx
+        ix, iy = cell[:, 0].tolist(), cell[:, 1].tolist()
+        tnx, tny = tnext[:, 0].tolist(), tnext[:, 1].tolist()
+        sx, sy = step[:, 0].tolist(), step[:, 1].tolist()
+        dx, dy = tdelta[:, 0].tolist(), tdelta[:, 1].tolist()
+        bound = best.tolist()
+        walking = act.tolist()
+        per_round = 1
+        while walking:
+            rays: list[int] = []
+            cids: list[int] = []
+            going: list[tuple[int, float]] = []
+            for r in walking:
+                x, y, tx, ty, b = ix[r], iy[r], tnx[r], tny[r], bound[r]
+                alive = True
+                t_leave = 0.0
+                for _ in range(per_round):
+                    rays.append(r)
+                    cids.append(x * ny + y)
+                    if tx <= ty:
+                        t_leave = tx
+                        x += sx[r]
+                        tx += dx[r]
+                    else:
+                        t_leave = ty
+                        y += sy[r]
+                        ty += dy[r]
+                    if not (t_leave < b and 0 <= x < nx and 0 <= y < ny):
+                        alive = False
+                        break
+                ix[r], iy[r], tnx[r], tny[r] = x, y, tx, ty
+                if alive:
+                    going.append((r, t_leave))
+            cid = np.asarray(cids)
+            s0 = starts[cid]
+            cnt = starts[cid + 1] - s0
+            total = int(cnt.sum())
+            if total:
+                ray = np.repeat(np.asarray(rays), cnt)
+                ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)
+                it = items[ent]
+                lo, hi = _capsule_intervals(
+                    p[ray], u[ray], self.a[it], self.e[it], self.length[it], rho_all[it]
+                )
+                hit = (hi > 0) & (lo < best[ray])
+                if hit.any():
+                    np.minimum.at(best, ray[hit], np.maximum(lo[hit], 0.0))
+                    bound = best.tolist()
+            walking = [r for r, t in going if t < bound[r]]
             per_round = min(2 * per_round, WALK_CELLS)
         return best
 
