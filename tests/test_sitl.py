@@ -47,6 +47,8 @@ LOSSY_RUNS = int(os.environ.get("MAVMISSION_SITL_LOSSY_RUNS", "3"))
 #: Items per lossy run (``MAVMISSION_SITL_LOSSY_ITEMS``; the issue's relay target is 500).
 LOSSY_ITEMS = int(os.environ.get("MAVMISSION_SITL_LOSSY_ITEMS", "100"))
 PASSPHRASE = "mavmission-sitl-test"
+#: Each lossy run may take its CLI timeout (200 s); the suite's 300 s would cut a long series.
+lossy_timeout = pytest.mark.timeout(60 + 210 * LOSSY_RUNS)
 
 
 def survey(n: int, *, radius: float = 2.0) -> Mission:
@@ -155,6 +157,7 @@ class TestArduPilot:
         out = ok(run_cli("download", ap.url, "-o", tmp_path / "after.plan", timeout=60))
         assert "downloaded 0 mission, 0 fence, 0 rally" in out
 
+    @lossy_timeout
     def test_lossy_link_uploads_verify(self, ap: Sitl, tmp_path: Path) -> None:
         plan = write_plan(tmp_path, LOSSY_ITEMS)
         verified = 0
@@ -162,10 +165,12 @@ class TestArduPilot:
             spec = FaultSpec(loss=0.1, dup=0.05, reorder=0.05, seed=100 + run)
             with TcpFrameRelay(5760, spec, timeout_s=240) as relay:
                 url = f"tcp:127.0.0.1:{relay.port}"
+                t0 = time.monotonic()
                 result = run_cli("upload", plan, url, timeout=200)
+                took = time.monotonic() - t0
                 verified += result.returncode == 0 and "verified" in result.stdout
                 tail = (result.stdout + result.stderr).strip()[-300:]
-                print(f"run {run}: exit {result.returncode} {tail}")
+                print(f"run {run}: exit {result.returncode} in {took:.1f} s: {tail}")
                 print(relay.stats)
         print(f"ArduPilot lossy, {LOSSY_ITEMS} items: {verified}/{LOSSY_RUNS} verified")
         assert verified == LOSSY_RUNS
@@ -256,6 +261,7 @@ class TestPx4:
         out = ok(run_cli("download", px4.url, "-o", tmp_path / "after.plan", timeout=60))
         assert "downloaded 0 mission, 0 fence, 0 rally" in out
 
+    @lossy_timeout
     def test_lossy_link_uploads_verify(self, px4: Sitl, tmp_path: Path) -> None:
         plan = write_plan(tmp_path, LOSSY_ITEMS)
         verified = 0
@@ -263,10 +269,12 @@ class TestPx4:
             spec = FaultSpec(loss=0.1, dup=0.05, reorder=0.05, seed=200 + run)
             with UdpRelay(18570, spec, timeout_s=240, vehicle_side_port=14550) as relay:
                 url = f"udpout:127.0.0.1:{relay.port}"
+                t0 = time.monotonic()
                 result = run_cli("upload", plan, url, timeout=200)
+                took = time.monotonic() - t0
                 verified += result.returncode == 0 and "verified" in result.stdout
                 tail = (result.stdout + result.stderr).strip()[-300:]
-                print(f"run {run}: exit {result.returncode} {tail}")
+                print(f"run {run}: exit {result.returncode} in {took:.1f} s: {tail}")
                 print(relay.stats)
         print(f"PX4 lossy, {LOSSY_ITEMS} items: {verified}/{LOSSY_RUNS} verified")
         assert verified == LOSSY_RUNS
