@@ -67,6 +67,16 @@ def test_plan_writes_load_only_their_own_writer(tmp_path: Path) -> None:
     assert loaded == ["mavmission.files.qgcplan", "pymap3d"]
 
 
+def test_plan_on_a_polygon_map_needs_no_scipy_ndimage(tmp_path: Path) -> None:
+    poly = tmp_path / "block.yaml"
+    poly.write_text(
+        "version: 1\norigin: {lat: 47.4, lon: 8.5, alt: 400}\nstart: [-30, 0]\n"
+        "goal: [30, 0]\naltitude: 30\nobstacles:\n"
+        "  - {polygon: [[-5, -5], [5, -5], [5, 5], [-5, 5]], name: block}\n"
+    )
+    assert "scipy.ndimage" not in loaded_by("plan", str(poly), "--json")
+
+
 def test_plot_brings_matplotlib_only_when_asked(tmp_path: Path) -> None:
     loaded = loaded_by("plan", "missions/demo.yaml", "--plot", str(tmp_path / "plan.png"))
     assert "matplotlib" in loaded and "pymavlink" not in loaded

@@ -81,3 +81,28 @@ def test_the_sweep_finds_every_pair_among_a_thousand_points() -> None:
         if np.hypot(*(points[i] - points[j])) <= 3.0
     }
     assert {tuple(p) for p in pairs.tolist()} == everything
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.integers(1, 25).flatmap(
+        lambda r: st.integers(1, 25).flatmap(
+            lambda c: st.tuples(
+                st.lists(st.booleans(), min_size=r * c, max_size=r * c).map(
+                    lambda v: np.array(v, bool).reshape(r, c)
+                ),
+                st.integers(0, r - 1),
+                st.integers(0, c - 1),
+            )
+        )
+    )
+)
+def test_grid_component_and_dilation_are_ndimage_s(case: tuple[np.ndarray, int, int]) -> None:
+    from scipy import ndimage
+
+    free, i, j = case
+    labels, _ = ndimage.label(free, structure=np.ones((3, 3), int))
+    want = labels == labels[i, j] if free[i, j] else np.zeros_like(free)
+    assert np.array_equal(nb.grid_component(free, (i, j)), want)
+    grown = ndimage.binary_dilation(want, structure=np.ones((3, 3), bool))
+    assert np.array_equal(nb.dilate8(want), grown)

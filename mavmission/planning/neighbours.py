@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SMALL_N", "Graph", "PointIndex", "components"]
+__all__ = ["SMALL_N", "Graph", "PointIndex", "components", "dilate8", "grid_component"]
 
 #: Up to this many points, brute force beats importing scipy.
 SMALL_N = 1500
@@ -151,3 +151,63 @@ class Graph:
                     order.append(nxt)
                     queue.append(nxt)
         return np.asarray(order, dtype=np.int32), pred
+
+
+def grid_component(free: np.ndarray, cell: tuple[int, int]) -> np.ndarray:
+    """The 8-connected component of True cells of the 2D ``free`` that holds ``cell``.
+
+    What ``scipy.ndimage.label(free, np.ones((3, 3)))`` gives for that cell's label, without
+    importing scipy.ndimage on 2D maps. Works on runs: each row's maximal runs of True are
+    nodes; runs in adjacent rows that overlap or touch diagonally are joined; a breadth-first
+    search from the cell's run collects the component.
+    """
+    free = np.asarray(free, bool)
+    rows, width = free.shape
+    out = np.zeros_like(free)
+    if not free[cell]:
+        return out
+    edge = np.diff(np.pad(free, ((0, 0), (1, 1))).astype(np.int8), axis=1)
+    run_row, run_start = np.nonzero(edge == 1)  # row-major: runs in order
+    _, run_end = np.nonzero(edge == -1)  # exclusive ends, aligned with the starts
+    stride = width + 2
+    key_s = run_row * stride + run_start
+    key_e = run_row * stride + run_end
+    # Run b in the next row touches run a when b.start <= a.end and b.end >= a.start.
+    below = (run_row + 1) * stride
+    lo = np.searchsorted(key_e, below + run_start, side="left")
+    hi = np.searchsorted(key_s, below + run_end, side="right")
+    cnt = np.maximum(hi - lo, 0)
+    a = np.repeat(np.arange(len(run_row)), cnt)
+    b = np.repeat(lo, cnt) + np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    src, dst = np.r_[a, b], np.r_[b, a]
+    order = np.argsort(src, kind="stable")
+    nbr = dst[order].tolist()
+    first = np.searchsorted(src[order], np.arange(len(run_row) + 1)).tolist()
+    i, j = cell
+    root = int(np.searchsorted(key_s, i * stride + j, side="right")) - 1
+    seen = {root}
+    queue = deque([root])
+    while queue:
+        node = queue.popleft()
+        for nxt in nbr[first[node] : first[node + 1]]:
+            if nxt not in seen:
+                seen.add(nxt)
+                queue.append(nxt)
+    mark = np.zeros((rows, width + 1), np.int32)
+    members = np.fromiter(seen, dtype=np.int64)
+    np.add.at(mark, (run_row[members], run_start[members]), 1)
+    np.add.at(mark, (run_row[members], run_end[members]), -1)
+    out[:, :] = np.cumsum(mark, axis=1)[:, :width] > 0
+    return out
+
+
+def dilate8(mask: np.ndarray) -> np.ndarray:
+    """``mask`` grown by one cell in all 8 directions (``binary_dilation`` with a 3x3 square)."""
+    mask = np.asarray(mask, bool)
+    pad = np.pad(mask, 1)
+    rows, cols = mask.shape
+    out = np.zeros_like(mask)
+    for dx in range(3):
+        for dy in range(3):
+            out |= pad[dx : dx + rows, dy : dy + cols]
+    return out

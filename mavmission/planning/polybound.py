@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from mavmission.planning.neighbours import dilate8, grid_component
 from mavmission.planning.polyworld import LB_FLOOR, LB_SHRINK, PolyWorld
 
 Vec = np.ndarray[Any, Any]
@@ -309,8 +310,6 @@ def poly_enclosure(
     world: PolyWorld, start: Vec, goal: Vec, deadline: float
 ) -> tuple[str, list[int]] | None:
     """("goal" | "start", enclosing groups) when a grid certificate shows no path, else None."""
-    from scipy import ndimage
-
     rho = float(world.rho_lb.min()) if world.n else 0.0
     size = float(np.max(world.search_hi - world.search_lo))
     for name, p, other in (("goal", goal, start), ("start", start, goal)):
@@ -329,8 +328,7 @@ def poly_enclosure(
             cell = np.minimum(((p - lo) / cs).astype(int), shape - 1)
             if not free[cell[0], cell[1]]:
                 break
-            lab, _ = ndimage.label(free, structure=np.ones((3, 3), int))
-            comp = lab == lab[cell[0], cell[1]]
+            comp = grid_component(free, (int(cell[0]), int(cell[1])))
             oc = np.minimum(((other - lo) / cs).astype(int), shape - 1)
             in_win = bool(np.all(other >= lo) and np.all(other <= hi))
             if in_win and comp[oc[0], oc[1]]:
@@ -348,7 +346,7 @@ def poly_enclosure(
             if hi[1] < whi[1] - 1e-9 and comp[:, -1].any():
                 open_edge = True
             if not open_edge:
-                ring = ndimage.binary_dilation(comp, structure=np.ones((3, 3), bool)) & ~free
+                ring = dilate8(comp) & ~free
                 groups = sorted({int(g) for g in np.unique(owner[ring]) if g >= 0})
                 return name, groups
             if half > size:
