@@ -67,32 +67,34 @@ def exact(a: tuple[MissionItem, ...] | list[MissionItem], b: list[MissionItem]) 
 # --------------------------------------------------------------------------- heavy loss
 
 
-AP_READBACK_STALL = pytest.mark.xfail(
-    reason="known, not fixed (issue 12, sitl branch): ArduPilot answers a repeated last item "
-    "with ERROR, not a second ACK, so a lost final ACK means a read-back; through this link "
-    "that read-back of the ArduPilot flavour stalled at 237-290 of 1000 items (> 30 s)",
-    strict=False,
-)
-
-
 @pytest.mark.parametrize(
     ("flavour", "seed"),
-    [("px4", 1), ("px4", 2), pytest.param("ardupilot", 3, marks=AP_READBACK_STALL)],
+    [("px4", 1), ("px4", 2), ("ardupilot", 3)],
     ids=["px4-1", "px4-2", "ap-3"],
 )
+@pytest.mark.timeout(420)
 def test_1000_items_through_30pct_loss_dup_and_reorder_arrive_exactly(
     flavour: str, seed: int
 ) -> None:
     items = waypoints(1000)
     if flavour == "ardupilot":
         items = (home_item(), *items[1:])
+    # ArduPilot never re-ACKs a repeated last item (it answers ERROR), so a lost final ACK
+    # means a read-back: upload and read-back of 1000 items through this link take 80-150 s
+    # with the ArduPilot flavour, so its fake lives longer than the usual TIMEOUT_S (the
+    # "read-back stall" once seen here was that fake stopping by itself at 120 s).
     with (
-        fake(flavour=flavour, capacity=2000, loss=0.3, dup=0.1, reorder=0.1, seed=seed) as f,
+        fake(
+            flavour=flavour,
+            capacity=2000,
+            loss=0.3,
+            dup=0.1,
+            reorder=0.1,
+            seed=seed,
+            timeout_s=360.0,
+        ) as f,
         connect(f.url_for_client) as conn,
     ):
-        # ArduPilot never re-ACKs a repeated last item (it answers ERROR), so a lost final
-        # ACK means a read-back; through this link one stalled > 10 s at 237-286 of 1000
-        # items (seed 3, cause not found yet): give the read-back 30 s of silence.
         timing = Timing(silence_s=30.0) if flavour == "ardupilot" else None
         report = upload_mission(
             conn, Mission(flavour, items), verify=False, statustext_window_s=0, timing=timing
