@@ -37,8 +37,11 @@ from mavmission.mavlink.faults import FaultLine, FaultSpec
 
 ARDUPILOT_ENV = "MAVMISSION_ARDUPILOT_SITL"
 PX4_ENV = "MAVMISSION_PX4_SITL"
-#: Backstop for one SITL process (seconds); tests stop it much earlier.
-SITL_MAX_S = 900
+#: Lossy runs per autopilot (``MAVMISSION_SITL_LOSSY_RUNS``; the issue asks for 50).
+LOSSY_RUNS = int(os.environ.get("MAVMISSION_SITL_LOSSY_RUNS", "3"))
+#: Backstop for one SITL process (seconds); tests stop it much earlier. A long lossy series
+#: (about 30 s a run of 500 items) gets its share on top, so the backstop never cuts it.
+SITL_MAX_S = 900 + 240 * LOSSY_RUNS
 ARDUPILOT_URL = "tcp:127.0.0.1:5760"
 ARDUPILOT_URL_SERIAL1 = "tcp:127.0.0.1:5762"
 PX4_URL = "udpin:127.0.0.1:14550"

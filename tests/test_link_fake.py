@@ -124,6 +124,23 @@ def test_lossy_upload_with_fence_and_rally_verifies_by_read_back(flavour: str) -
     assert report.firmware == flavour
 
 
+@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+def test_a_refused_last_item_is_told_as_a_refusal_after_the_read_back(flavour: str) -> None:
+    # An ERROR for the last item may answer a duplicate after a lost ACCEPTED (ArduPilot), so
+    # the read-back decides; here the vehicle really refused it, and the error says which.
+    items = waypoints(6)
+    if flavour == "ardupilot":
+        items = (home_item(), *items[1:])
+    with (
+        fake(flavour=flavour, nack=mavlink2.MAV_MISSION_ERROR, nack_seq=5) as f,
+        connect(f.url_for_client) as conn,
+    ):
+        with pytest.raises(MissionRejected, match="MAV_MISSION_ERROR") as info:
+            upload_mission(conn, Mission(flavour, items), statustext_window_s=0)
+        assert "seq 5" in str(info.value)
+        assert not exact(items, f.stored())
+
+
 # --------------------------------------------------------------------------- failures
 
 

@@ -203,11 +203,24 @@ def test_error_after_a_resent_last_item_leaves_the_verdict_to_the_read_back() ->
     assert op.state is OpState.ACK_MISSING
 
 
-def test_error_after_the_last_item_sent_once_is_a_refusal() -> None:
+def test_error_after_the_last_item_leaves_the_verdict_to_the_read_back() -> None:
+    # ArduPilot answers a copy of the last item that the link duplicated with ERROR, after
+    # an ACCEPTED that may be lost: a refusal only if the vehicle's list says so.
     op, _ = upload(3)
     op.start()
     for seq in range(3):
         op.receive(Request(seq))
+    op.receive(Ack(1))
+    assert op.state is OpState.ACK_MISSING
+    assert isinstance(op.refusal, MissionRejected)
+    assert "MAV_MISSION_ERROR" in str(op.refusal)
+
+
+def test_error_before_the_last_item_is_a_refusal() -> None:
+    op, _ = upload(3)
+    op.start()
+    op.receive(Request(0))
+    op.receive(Request(1))
     op.receive(Ack(1))
     assert op.state is OpState.FAILED
     assert isinstance(op.error, MissionRejected)

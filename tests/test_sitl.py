@@ -27,6 +27,7 @@ from tests.sitl_kit import (
     ARDUPILOT_ENV,
     ARDUPILOT_URL_SERIAL1,
     HOME,
+    LOSSY_RUNS,
     PX4_ENV,
     PX4_URL,
     Sitl,
@@ -42,8 +43,6 @@ AP = binary(ARDUPILOT_ENV)
 PX4 = binary(PX4_ENV)
 needs_ap = pytest.mark.skipif(AP is None, reason=f"{ARDUPILOT_ENV} is not set")
 needs_px4 = pytest.mark.skipif(PX4 is None, reason=f"{PX4_ENV} is not set")
-#: Lossy runs per autopilot (``MAVMISSION_SITL_LOSSY_RUNS``; the issue asks for 50).
-LOSSY_RUNS = int(os.environ.get("MAVMISSION_SITL_LOSSY_RUNS", "3"))
 #: Items per lossy run (``MAVMISSION_SITL_LOSSY_ITEMS``; the issue's relay target is 500).
 LOSSY_ITEMS = int(os.environ.get("MAVMISSION_SITL_LOSSY_ITEMS", "100"))
 PASSPHRASE = "mavmission-sitl-test"

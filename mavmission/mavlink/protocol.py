@@ -539,6 +539,8 @@ class UploadOp(Operation):
         self._sent_last = False
         #: How often the last item was sent: more than once, an ERROR may answer a duplicate.
         self._last_sends = 0
+        #: An ERROR that answered the last item, pending the read-back's verdict.
+        self.refusal: MissionRejected | None = None
         #: Times the upload was announced again after the vehicle went silent mid-way,
         #: and the highest seq requested before the last such restart.
         self.restarts = 0
@@ -668,6 +670,7 @@ class UploadOp(Operation):
         if msg.result == ACCEPTED:
             if self.count == 0 or self._sent_last:
                 self.state = OpState.DONE
+                self.refusal = None  # the ACK came after all: an earlier ERROR was a leftover
                 self.opaque_id = msg.opaque_id
                 self._last_progress = self.clock()
                 return []
@@ -681,29 +684,31 @@ class UploadOp(Operation):
                     "or unknown, so this is not a success"
                 )
             )
-        if msg.result == ERROR and self._last_sends > 1:
-            # ArduPilot answers an item that arrives after the upload ended with ERROR: our
-            # resend of the last item after its final ACK was lost. Only the read-back can
-            # tell that from a refusal of the last item, so it decides (as for a lost ACK).
-            self.state = OpState.ACK_MISSING
-            return []
         item = None
         if self._last_item_sent >= 0 and msg.result not in (4, 14):
             item = self.items[self._last_item_sent]
-        return self._fail(
-            MissionRejected(
-                _result_name(msg.result),
-                describe_result(
-                    msg.result,
-                    operation="upload",
-                    mission_type=self.mission_type,
-                    count=self.count,
-                    item=item,
-                    command_name=self.command_name,
-                    frame_name=self.frame_name,
-                ),
-            )
+        refusal = MissionRejected(
+            _result_name(msg.result),
+            describe_result(
+                msg.result,
+                operation="upload",
+                mission_type=self.mission_type,
+                count=self.count,
+                item=item,
+                command_name=self.command_name,
+                frame_name=self.frame_name,
+            ),
         )
+        if msg.result == ERROR and self._last_sends >= 1:
+            # ArduPilot answers an item that arrives after the upload ended with ERROR: our
+            # resend of the last item, or a copy the link duplicated, after the final ACK was
+            # lost (seen on SITL through a 5 % duplicating relay: ERROR, and "Flight plan
+            # received"). Only the read-back can tell that from a refusal of the last item,
+            # so it decides, as for a lost ACK; `refusal` is the error if the list differs.
+            self.refusal = refusal
+            self.state = OpState.ACK_MISSING
+            return []
+        return self._fail(refusal)
 
     def _on_timeout(self, now: float) -> list[Message]:
         if self.highest_requested < 0:

@@ -389,6 +389,9 @@ def upload_mission(
         if verify or ack_lost:
             diff = _verify(conn, op, timing, progress, kind)
             ack_lost = op.state is OpState.ACK_MISSING
+            if diff and op.refusal is not None:
+                # The ERROR that answered the last item was a refusal after all.
+                raise op.refusal
             if diff:
                 lead = (
                     "the final MISSION_ACK never came and the vehicle holds a different list"
