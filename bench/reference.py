@@ -3,14 +3,13 @@
 
     python bench/reference.py MAPS_DIR [--match GLOB] [--out FILE.jsonl]
 
-For each map, the circle planner runs with its default budgets and with several long-budget
-variant ("long": twice the rays, 1.6x the fan beam, 2x the lane discs and lane lines, band
-mode with a 2.5 m band and 400 band discs on every size, a 3x larger lower-bound work cap);
-the cheapest valid path of both is the reference. (A heavier variant - 3x lane discs, 4000
-lines, beam 300, plus the chord search at 20 000 pops - took 140 s per N = 1000 map on the
-shared machine and gained 0.1 % on the one map it finished, so it is not run.) Each line of the
-output is one map as JSON: the reference cost, the variant that found it, every variant's
-cost and time. Minutes per map at N = 5000; run it once and keep the file (bench/fresh.py
+For each map, the circle planner runs with its default budgets and with long-budget variants
+("long": twice the rays, 1.6x the fan beam, 2x the lane discs and lane lines, band mode with a
+2.5 m band and 400 band discs on every size, a 3x larger lower-bound work cap; "band": band
+mode on every size behind a narrow fan beam; "wide": 3x the lane discs, 4000 lines, beam 300,
+600 band discs and the chord search at 20 000 pops); the cheapest valid path of all is the
+reference. Each line of the output is one map as JSON: the reference cost, the variant that
+found it, every variant's cost and time. Minutes per map at N = 5000; run it once and keep the file (bench/fresh.py
 reads it). Paths are checked with the independent checker; an invalid one is never taken.
 """
 
@@ -51,6 +50,22 @@ VARIANTS: dict[str, tuple[dict[str, Any], SearchParams | None]] = {
             "LANE_BAND_LINES": 2500,
         },
         SearchParams(rays=720, beam=160, levels=18),
+    ),
+    # Band mode on a narrow fan beam: a different guide, so a different neighbourhood.
+    "band": ({"LANE_BAND_N": 0}, SearchParams(rays=360, beam=60, levels=16)),
+    "wide": (
+        {
+            "LB_WORK": 10_000,
+            "LANE_DISCS": 120,
+            "LANE_LINES": 4000,
+            "LANE_BAND_N": 0,
+            "LANE_BAND": 2.5,
+            "LANE_BAND_DISCS": 600,
+            "LANE_BAND_LINES": 4000,
+            "CHORD_MAX_N": 1_000_000,
+            "CHORD_POPS": 20_000,
+        },
+        SearchParams(rays=720, beam=300, levels=18),
     ),
 }
 
