@@ -313,19 +313,7 @@ class PolyWorld:
                     break
             cells_ray = np.concatenate(ray_parts)
             cid = np.concatenate(cid_parts)
-            s0 = starts[cid]
-            cnt = starts[cid + 1] - s0
-            total = int(cnt.sum())
-            if total:
-                ray = np.repeat(cells_ray, cnt)
-                ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)
-                it = items[ent]
-                lo, hi = _capsule_intervals(
-                    p[ray], u[ray], self.a[it], self.e[it], self.length[it], rho_all[it]
-                )
-                hit = (hi > 0) & (lo < best[ray])
-                if hit.any():
-                    np.minimum.at(best, ray[hit], np.maximum(lo[hit], 0.0))
+            self._cut_rays(p, u, best, cells_ray, cid, rho_all, starts, items)
             # A ray still walking goes on only while its next cell starts before its best hit.
             act = walking[t_in[walking] < best[walking]]
             per_round = min(2 * per_round, WALK_CELLS)
@@ -380,24 +368,42 @@ class PolyWorld:
                 ix[r], iy[r], tnx[r], tny[r] = x, y, tx, ty
                 if alive:
                     going.append((r, t_leave))
-            cid = np.asarray(cids)
-            s0 = starts[cid]
-            cnt = starts[cid + 1] - s0
-            total = int(cnt.sum())
-            if total:
-                ray = np.repeat(np.asarray(rays), cnt)
-                ent = np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)
-                it = items[ent]
-                lo, hi = _capsule_intervals(
-                    p[ray], u[ray], self.a[it], self.e[it], self.length[it], rho_all[it]
-                )
-                hit = (hi > 0) & (lo < best[ray])
-                if hit.any():
-                    np.minimum.at(best, ray[hit], np.maximum(lo[hit], 0.0))
-                    bound = best.tolist()
+            if self._cut_rays(
+                p, u, best, np.asarray(rays), np.asarray(cids), rho_all, starts, items
+            ):
+                bound = best.tolist()
             walking = [r for r, t in going if t < bound[r]]
             per_round = min(2 * per_round, WALK_CELLS)
         return best
+
+    def _cut_rays(
+        self,
+        p: Vec,
+        u: Vec,
+        best: Vec,
+        ray_of_cell: Vec,
+        cid: Vec,
+        rho_all: Vec,
+        starts: Vec,
+        items: Vec,
+    ) -> bool:
+        """Shorten ``best`` (in place) where a capsule of cell ``cid[k]`` cuts ray
+        ``ray_of_cell[k]`` sooner; whether any ray was cut."""
+        s0 = starts[cid]
+        cnt = starts[cid + 1] - s0
+        total = int(cnt.sum())
+        if not total:
+            return False
+        ray = np.repeat(ray_of_cell, cnt)
+        it = items[np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)]
+        lo, hi = _capsule_intervals(
+            p[ray], u[ray], self.a[it], self.e[it], self.length[it], rho_all[it]
+        )
+        hit = (hi > 0) & (lo < best[ray])
+        if not hit.any():
+            return False
+        np.minimum.at(best, ray[hit], np.maximum(lo[hit], 0.0))
+        return True
 
     def subgrid(self, active: Vec) -> tuple[Vec, Vec]:
         """The grid index restricted to the capsules where ``active`` is True."""
