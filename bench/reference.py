@@ -10,7 +10,8 @@ mode on every size behind a narrow fan beam; "wide": 3x the lane discs, 4000 lin
 600 band discs and the chord search at 20 000 pops); the cheapest valid path of all is the
 reference. Each line of the output is one map as JSON: the reference cost, the variant that
 found it, every variant's cost and time. Seconds to a minute per map on a quiet machine; run
-it once and keep the file (bench/fresh.py reads it). Paths are checked with the independent checker; an invalid one is never taken.
+it once and keep the file (bench/fresh.py reads it). Paths are checked with the independent
+checker; an invalid one is never taken.
 """
 
 from __future__ import annotations
