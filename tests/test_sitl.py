@@ -14,8 +14,9 @@ import hashlib
 import math
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -88,6 +89,26 @@ def write_plan(tmp: Path, n: int) -> Path:
     return path
 
 
+def lossy_series(
+    name: str, plan: Path, relay: Callable[[FaultSpec], tuple[Any, str]], *, seed: int
+) -> None:
+    """LOSSY_RUNS uploads of ``plan`` through a fresh relay each (10 % loss, 5 % duplication,
+    5 % reordering both ways, seeds ``seed``, ``seed + 1``, ...); every one must verify."""
+    verified = 0
+    for run in range(LOSSY_RUNS):
+        link, url = relay(FaultSpec(loss=0.1, dup=0.05, reorder=0.05, seed=seed + run))
+        with link:
+            t0 = time.monotonic()
+            result = run_cli("upload", plan, url.format(port=link.port), timeout=200)
+            took = time.monotonic() - t0
+            verified += result.returncode == 0 and "verified" in result.stdout
+            tail = (result.stdout + result.stderr).strip()[-300:]
+            print(f"run {run}: exit {result.returncode} in {took:.1f} s: {tail}")
+            print(link.stats)
+    print(f"{name} lossy, {LOSSY_ITEMS} items: {verified}/{LOSSY_RUNS} verified")
+    assert verified == LOSSY_RUNS
+
+
 def ok(result: object, *, want: int = 0) -> str:
     out = f"{result.stdout}\n{result.stderr}"  # type: ignore[attr-defined]
     assert "Traceback" not in out, out
@@ -158,21 +179,11 @@ class TestArduPilot:
 
     @lossy_timeout
     def test_lossy_link_uploads_verify(self, ap: Sitl, tmp_path: Path) -> None:
-        plan = write_plan(tmp_path, LOSSY_ITEMS)
-        verified = 0
-        for run in range(LOSSY_RUNS):
-            spec = FaultSpec(loss=0.1, dup=0.05, reorder=0.05, seed=100 + run)
-            with TcpFrameRelay(5760, spec, timeout_s=240) as relay:
-                url = f"tcp:127.0.0.1:{relay.port}"
-                t0 = time.monotonic()
-                result = run_cli("upload", plan, url, timeout=200)
-                took = time.monotonic() - t0
-                verified += result.returncode == 0 and "verified" in result.stdout
-                tail = (result.stdout + result.stderr).strip()[-300:]
-                print(f"run {run}: exit {result.returncode} in {took:.1f} s: {tail}")
-                print(relay.stats)
-        print(f"ArduPilot lossy, {LOSSY_ITEMS} items: {verified}/{LOSSY_RUNS} verified")
-        assert verified == LOSSY_RUNS
+        def relay(spec: FaultSpec) -> tuple[TcpFrameRelay, str]:
+            r = TcpFrameRelay(5760, spec, timeout_s=240)
+            return r, "tcp:127.0.0.1:{port}"
+
+        lossy_series("ArduPilot", write_plan(tmp_path, LOSSY_ITEMS), relay, seed=100)
 
     def test_signing_key_set_then_required_on_serial1(self, ap: Sitl, tmp_path: Path) -> None:
         """SERIAL0 (5760) always accepts unsigned packets; SERIAL1 (5762) then requires them."""
@@ -262,21 +273,11 @@ class TestPx4:
 
     @lossy_timeout
     def test_lossy_link_uploads_verify(self, px4: Sitl, tmp_path: Path) -> None:
-        plan = write_plan(tmp_path, LOSSY_ITEMS)
-        verified = 0
-        for run in range(LOSSY_RUNS):
-            spec = FaultSpec(loss=0.1, dup=0.05, reorder=0.05, seed=200 + run)
-            with UdpRelay(18570, spec, timeout_s=240, vehicle_side_port=14550) as relay:
-                url = f"udpout:127.0.0.1:{relay.port}"
-                t0 = time.monotonic()
-                result = run_cli("upload", plan, url, timeout=200)
-                took = time.monotonic() - t0
-                verified += result.returncode == 0 and "verified" in result.stdout
-                tail = (result.stdout + result.stderr).strip()[-300:]
-                print(f"run {run}: exit {result.returncode} in {took:.1f} s: {tail}")
-                print(relay.stats)
-        print(f"PX4 lossy, {LOSSY_ITEMS} items: {verified}/{LOSSY_RUNS} verified")
-        assert verified == LOSSY_RUNS
+        def relay(spec: FaultSpec) -> tuple[UdpRelay, str]:
+            r = UdpRelay(18570, spec, timeout_s=240, vehicle_side_port=14550)
+            return r, "udpout:127.0.0.1:{port}"
+
+        lossy_series("PX4", write_plan(tmp_path, LOSSY_ITEMS), relay, seed=200)
 
     def test_signing_key_set_then_required(self, px4: Sitl, tmp_path: Path) -> None:
         """PX4 writes the key to its work folder and then ignores unsigned packets."""
