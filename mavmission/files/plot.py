@@ -17,6 +17,7 @@ import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 import numpy as np
@@ -471,31 +472,15 @@ def plot_legs(
     if world is not None and (world.polygons or world.corridors):
         _draw_shapes(ax, _world_shapes(world))
     points: list[np.ndarray] = []
-    for k, line in enumerate(original):
-        xy = np.asarray(line, float).reshape(-1, 2)
-        points.append(xy)
-        ax.plot(
-            xy[:, 0],
-            xy[:, 1],
-            "--",
-            color=_ORIGINAL,
-            linewidth=1.4,
-            zorder=3,
-            label="before" if k == 0 else None,
-        )
-    for k, line in enumerate(legs):
-        xy = np.asarray(line, float).reshape(-1, 2)
-        points.append(xy)
-        ax.plot(
-            xy[:, 0],
-            xy[:, 1],
-            "-o",
-            color=_PATH,
-            markersize=3,
-            linewidth=1.8,
-            zorder=4,
-            label="after" if k == 0 else None,
-        )
+    styles: tuple[tuple[Sequence[Any], str, str, dict[str, Any]], ...] = (
+        (original, "--", "before", {"color": _ORIGINAL, "linewidth": 1.4, "zorder": 3}),
+        (legs, "-o", "after", {"color": _PATH, "markersize": 3, "linewidth": 1.8, "zorder": 4}),
+    )
+    for lines, marker, label, style in styles:
+        for k, line in enumerate(lines):
+            xy = np.asarray(line, float).reshape(-1, 2)
+            points.append(xy)
+            ax.plot(xy[:, 0], xy[:, 1], marker, label=label if k == 0 else None, **style)
     marks = np.asarray(stops, float).reshape(-1, 2)
     if len(marks):
         ax.plot(marks[:, 0], marks[:, 1], "o", color="#1e9e3a", markersize=6, zorder=5)
