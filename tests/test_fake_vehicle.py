@@ -568,3 +568,29 @@ def test_set_current_by_command_with_a_nan_item_is_denied() -> None:
     )
     out = v.handle(wire(cmd), 0.0)
     assert [m.result for m in out if m.get_type() == "COMMAND_ACK"] == [mavlink2.MAV_RESULT_DENIED]
+
+
+def test_px4_is_busy_while_it_serves_a_download_until_the_ack_or_its_timeout() -> None:
+    """PX4 SITL: after a download whose final MISSION_ACK was lost, MISSION_COUNT and
+    CLEAR_ALL get MAV_MISSION_ERROR ("WPM: IGN MISSION_COUNT: Busy") for about 5 s."""
+    v = Vehicle()
+    upload(v, [waypoint(i) for i in range(3)])
+    request_list = wire(mavlink2.MAVLink_mission_request_list_message(1, 1, 0))
+    v.handle(request_list, 10.0)
+    for seq in range(3):
+        v.handle(wire(mavlink2.MAVLink_mission_request_int_message(1, 1, seq, 0)), 10.0)
+    out = v.handle(count(2), 10.5)  # the GCS's final ACK never came
+    assert acks(out) == [mavlink2.MAV_MISSION_ERROR]
+    assert any("Busy" in m.text for m in out if m.get_type() == "STATUSTEXT")
+    clear = wire(mavlink2.MAVLink_mission_clear_all_message(1, 1, 0))
+    assert acks(v.handle(clear, 11.0)) == [mavlink2.MAV_MISSION_ERROR]
+    assert requests(v.handle(count(2), 15.5)) == [0]  # 5 s after the last request: idle
+    # The ACK ends it at once; ArduPilot has no such state.
+    v = Vehicle()
+    upload(v, [waypoint(i) for i in range(3)])
+    v.handle(request_list, 0.0)
+    v.handle(wire(mavlink2.MAVLink_mission_ack_message(1, 1, 0, 0)), 0.1)
+    assert requests(v.handle(count(2), 0.2)) == [0]
+    ap = Vehicle(VehicleConfig(flavour="ardupilot"))
+    ap.handle(request_list, 0.0)
+    assert requests(ap.handle(count(2), 0.1)) == [0]

@@ -23,7 +23,7 @@ from mavmission.errors import LinkError, MissionRejected, TransferTimeout, Verif
 from mavmission.files.missionfile import read_mission_file, write_mission_file
 from mavmission.mavlink.connection import connect
 from mavmission.mavlink.fake import FakeAutopilot
-from mavmission.mavlink.protocol import ProtocolError, Timing
+from mavmission.mavlink.protocol import ProtocolError, RequestList, Timing
 from mavmission.mavlink.transfers import clear_mission, download_mission, upload_mission
 from mavmission.mission.items import Mission, MissionItem, MissionType
 from tests.e2e_kit import free_udp_port
@@ -68,21 +68,22 @@ def exact(a: tuple[MissionItem, ...] | list[MissionItem], b: list[MissionItem]) 
 
 
 @pytest.mark.parametrize(
-    ("flavour", "seed"),
-    [("px4", 1), ("px4", 2), ("ardupilot", 3)],
+    ("flavour", "seed", "n"),
+    [("px4", 1, 1000), ("px4", 2, 1000), ("ardupilot", 3, 400)],
     ids=["px4-1", "px4-2", "ap-3"],
 )
 @pytest.mark.timeout(420)
-def test_1000_items_through_30pct_loss_dup_and_reorder_arrive_exactly(
-    flavour: str, seed: int
+def test_big_missions_through_30pct_loss_dup_and_reorder_arrive_exactly(
+    flavour: str, seed: int, n: int
 ) -> None:
-    items = waypoints(1000)
+    items = waypoints(n)
     if flavour == "ardupilot":
         items = (home_item(), *items[1:])
     # ArduPilot never re-ACKs a repeated last item (it answers ERROR), so a lost final ACK
-    # means a read-back: upload and read-back of 1000 items through this link take 80-150 s
-    # with the ArduPilot flavour, so its fake lives longer than the usual TIMEOUT_S (the
-    # "read-back stall" once seen here was that fake stopping by itself at 120 s).
+    # means a read-back, and its 50 ms retransmission floor makes every loss dearer: 1000
+    # items through this link took 80-205 s with the ArduPilot flavour (400: about a third of
+    # that), so its fake lives longer than the usual TIMEOUT_S (the "read-back stall" once
+    # seen here was that fake stopping by itself at 120 s).
     with (
         fake(
             flavour=flavour,
@@ -99,10 +100,9 @@ def test_1000_items_through_30pct_loss_dup_and_reorder_arrive_exactly(
         report = upload_mission(
             conn, Mission(flavour, items), verify=False, statustext_window_s=0, timing=timing
         )
-        # The vehicle's own store is the ground truth (our read-back is tested below; a
-        # 1000-item read-back through this fake costs minutes, see the closing report).
+        # The vehicle's own store is the ground truth (our read-back is tested below).
         assert exact(items, f.stored())
-    assert report.lists[0].count == 1000
+    assert report.lists[0].count == n
     assert report.lists[0].resends > 0  # the loss really happened
 
 
@@ -490,3 +490,19 @@ def test_cli_bad_mission_file_exits_2_before_connecting(
     bad.write_text("{not json")
     assert main(["upload", str(bad), "udpout:127.0.0.1:9", "--timeout", "0.2"]) == 2
     assert "bad.plan" in capsys.readouterr().err
+
+
+def test_upload_waits_while_px4_is_busy_with_an_unfinished_download() -> None:
+    # Another ground station (or our own download whose final ACK was lost) left PX4 in
+    # its SENDLIST state: MISSION_COUNT gets ERROR until its 5 s timeout; we wait it out.
+    items = waypoints(5)
+    with fake(flavour="px4") as f, connect(f.url_for_client) as conn:
+        upload_mission(conn, Mission("px4", waypoints(3)), statustext_window_s=0)
+        conn.send(RequestList(MissionType.MISSION))
+        t0 = time.monotonic()
+        report = upload_mission(conn, Mission("px4", items), statustext_window_s=0)
+        waited = time.monotonic() - t0
+        assert exact(items, f.stored())
+    assert [r.verified for r in report.lists] == [True]
+    assert any("busy with another mission transfer" in w for w in report.warnings)
+    assert 4.0 < waited < 10.0

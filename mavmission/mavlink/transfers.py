@@ -229,6 +229,12 @@ ARDUPILOT_RTO_MIN_S = 0.05
 BOOT_WAIT_S = 15.0
 _BOOT_RETRY_S = 0.4
 _REASON_S = 0.2
+#: How long a vehicle busy with another mission transfer is waited for. PX4 answers
+#: MISSION_COUNT and MISSION_CLEAR_ALL with MAV_MISSION_ERROR ("WPM: IGN MISSION_COUNT:
+#: Busy") until a transfer it is in ends, or its 5 s protocol timeout ends it: after a
+#: download whose final ACK was lost, for example (seen on PX4 SITL through a lossy link).
+BUSY_WAIT_S = 8.0
+_BUSY_RETRY_S = 0.5
 _NOT_READY = "Only 0 items are supported"
 _LIMIT = re.compile(r"Only (\d+) items are supported")
 
@@ -288,6 +294,9 @@ def _upload_list(
             conn.run(op, phase=f"upload {name}", progress=progress)
             return op
         except MissionRejected as exc:
+            if exc.result == "MAV_MISSION_ERROR" and op.highest_requested < 0:
+                _wait_while_busy(conn, exc, t0, first_text, f"the {name} list", notes)
+                continue
             if exc.result != "MAV_MISSION_NO_SPACE" or op.highest_requested >= 0:
                 raise
             # ArduPilot sends its reason as STATUSTEXT right after the ACK: collect it.
@@ -469,6 +478,35 @@ def download_mission(
     return mission
 
 
+def _wait_while_busy(
+    conn: Connection,
+    exc: MissionRejected,
+    t0: float,
+    first_text: int,
+    what: str,
+    notes: list[str] | None = None,
+) -> None:
+    """After MAV_MISSION_ERROR to a transfer's first message: pause and let the caller try
+    again, for up to BUSY_WAIT_S from ``t0``; then raise, with what the vehicle said."""
+    conn.pump(_REASON_S)
+    said = [t.strip() for t in conn.statustext[first_text:] if "Busy" in t or "busy" in t]
+    waited = time.monotonic() - t0
+    quote = f' ("{said[-1]}")' if said else ""
+    if waited < BUSY_WAIT_S:
+        if notes is not None and not any("busy with another" in n for n in notes):
+            notes.append(
+                f"the vehicle was busy with another mission transfer (MAV_MISSION_ERROR{quote}); "
+                "waited for it and retried"
+            )
+        conn.pump(_BUSY_RETRY_S)
+        return
+    raise MissionRejected(
+        exc.result,
+        f"{exc}; for {waited:.0f} s, every try{quote}: the vehicle is busy with another "
+        f"mission transfer (another ground station?) or refuses {what}; try again later",
+    ) from exc
+
+
 def clear_mission(
     conn: Connection, *, mission_type: int = ALL_TYPES, timing: Timing | None = None
 ) -> None:
@@ -485,12 +523,12 @@ def clear_mission(
         types = per_type
     for t in types:
         try:
-            conn.run(ClearOp(t, timing=timing), phase="clear")
+            _clear_one(conn, t, timing)
         except MissionRejected as exc:
             if t != ALL_TYPES or exc.result != "MAV_MISSION_UNSUPPORTED":
                 raise
             for each in per_type:
-                conn.run(ClearOp(each, timing=timing), phase="clear")
+                _clear_one(conn, each, timing)
     if conn.autopilot_kind != "px4":
         return
     check = per_type if mission_type == ALL_TYPES else [mission_type]
@@ -499,12 +537,26 @@ def clear_mission(
         if not left:
             return
         for t in left:
-            conn.run(ClearOp(t, timing=timing), phase="clear")
+            _clear_one(conn, t, timing)
     raise VerificationError(
         "clear: the vehicle acknowledged MISSION_CLEAR_ALL but still holds "
         + ", ".join(type_name(t) for t in left)
         + " items"
     )
+
+
+def _clear_one(conn: Connection, mission_type: int, timing: Timing | None) -> None:
+    """One MISSION_CLEAR_ALL until acknowledged, waiting out a vehicle busy with a transfer."""
+    t0 = time.monotonic()
+    while True:
+        first_text = len(conn.statustext)
+        try:
+            conn.run(ClearOp(mission_type, timing=timing), phase="clear")
+            return
+        except MissionRejected as exc:
+            if exc.result != "MAV_MISSION_ERROR":
+                raise
+            _wait_while_busy(conn, exc, t0, first_text, "the clear")
 
 
 def _count_of(conn: Connection, mission_type: int, timing: Timing | None) -> int:

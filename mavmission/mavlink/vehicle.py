@@ -38,6 +38,8 @@ __all__ = [
 ]
 
 FLAVOURS = ("px4", "ardupilot")
+#: PX4's mission protocol timeout: a transfer with no message for this long is abandoned.
+PX4_PROTOCOL_TIMEOUT_S = 5.0
 DUPLICATE_MODES = ("rerequest", "nack", "ignore", "ignore-refresh")
 
 #: MAV_MISSION_RESULT by short name (NO_SPACE, DENIED, ...).
@@ -279,6 +281,10 @@ class Vehicle:
         self._lists: dict[int, list[MissionItem]] = {t: [] for t in MissionType}
         self._upload: _Upload | None = None
         self._download: _Download | None = None
+        #: PX4 flavour: the download being served (partner, type, last request time). PX4
+        #: stays in its SENDLIST state until that partner's MISSION_ACK, or until its 5 s
+        #: protocol timeout, and answers MISSION_COUNT and CLEAR_ALL with ERROR meanwhile.
+        self._sending: tuple[Partner, int, float] | None = None
         #: (partner, type, count) of the last accepted upload, to re-ACK a repeated last item.
         self._last_done: tuple[Partner, int, int] | None = None
         self.current_seq = 0
@@ -451,10 +457,21 @@ class Vehicle:
             return False
         return msg.target_component in (0, self.config.compid)
 
+    def _sending_list(self, now: float) -> bool:
+        """PX4 flavour: whether a download is still being served (see ``_sending``)."""
+        if self._sending is not None and now - self._sending[2] > PX4_PROTOCOL_TIMEOUT_S:
+            self._sending = None
+        return self._sending is not None
+
     def _on_count(self, msg: Message, partner: Partner, now: float) -> list[Message]:
         mtype, count = msg.mission_type, msg.count
         if mtype not in (0, 1, 2):
             return [self._ack(partner, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)]
+        if self._sending_list(now):
+            return [
+                self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
+                self._text("WPM: IGN MISSION_COUNT: Busy"),
+            ]
         boot = self.booting(now)
         if boot == "refuse":  # ArduPilot: mission storage not initialised yet
             return [
@@ -627,6 +644,8 @@ class Vehicle:
         count = self._count(mtype)
         if self.config.abandon_download is not None:
             self._download = _Download(partner, mtype, last_at=now)
+        if not self.is_ardupilot and count:
+            self._sending = (partner, mtype, now)
         return [mavlink2.MAVLink_mission_count_message(partner[0], partner[1], count, mtype)]
 
     def _in_transfer(self, partner: Partner, mtype: int, seq: int, now: float) -> bool:
@@ -663,6 +682,8 @@ class Vehicle:
             ]
         if not self._in_transfer(partner, mtype, seq, now):
             return []
+        if self._sending is not None and self._sending[:2] == (partner, mtype):
+            self._sending = (partner, mtype, now)
         item = self._download_item(mtype, seq)
         self.stats["items_sent"] += 1
         if msg.get_type() == "MISSION_REQUEST":
@@ -714,6 +735,8 @@ class Vehicle:
         return out
 
     def _on_ack(self, msg: Message, partner: Partner, now: float) -> list[Message]:
+        if self._sending is not None and self._sending[:2] == (partner, msg.mission_type):
+            self._sending = None  # PX4: SENDLIST -> IDLE on the partner's ACK of that list
         d = self._download
         if d is not None and d.partner == partner and d.mission_type == msg.mission_type:
             self._download = None  # the download is over
@@ -726,6 +749,11 @@ class Vehicle:
 
     def _on_clear_all(self, msg: Message, partner: Partner, now: float) -> list[Message]:
         mtype = msg.mission_type
+        if self._sending_list(now):
+            return [
+                self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
+                self._text("WPM: IGN MISSION_CLEAR_ALL: Busy"),
+            ]
         if self._upload is not None:
             return [
                 self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
