@@ -25,10 +25,11 @@ def point_sets(dim: int) -> st.SearchStrategy[np.ndarray]:
 
 
 def both_ways(monkeypatch: pytest.MonkeyPatch, build):  # type: ignore[no-untyped-def]
+    threshold = nb.SMALL_N
     ours = build()
     monkeypatch.setattr(nb, "SMALL_N", -1)
     theirs = build()
-    monkeypatch.setattr(nb, "SMALL_N", 1500)
+    monkeypatch.setattr(nb, "SMALL_N", threshold)
     return ours, theirs
 
 
