@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from mavmission.planning.neighbours import dilate8, grid_component
-from mavmission.planning.polyworld import LB_FLOOR, LB_SHRINK, PolyWorld
+from mavmission.planning.polyworld import LB_FLOOR, LB_SHRINK, CellIndex, PolyWorld
 
 Vec = np.ndarray[Any, Any]
 
@@ -45,6 +45,22 @@ NEIGHBOURS = 0.5
 ENCLOSURE_HALF = 32.0
 #: ... or this fraction of the workspace size, whichever is larger.
 ENCLOSURE_FRACTION = 0.1
+
+
+#: When the search leaves a disc whose legs are not checked yet, it checks those of up to
+#: this many discs at once: the one it leaves and those near the top of its heap
+#: (the first ``PREFETCH_SCAN`` entries).
+PREFETCH = 8
+PREFETCH_SCAN = 32
+_NO_LEGS: tuple[Vec, ...] = (
+    np.zeros(0),
+    np.zeros(0, int),
+    np.zeros(0, int),
+    np.zeros(0),
+    np.zeros(0),
+    np.zeros((0, 2)),
+    np.zeros((0, 2)),
+)
 
 
 @dataclass
@@ -78,7 +94,7 @@ class _Tangents:
         self.phi = np.zeros(0)
         self.span = np.zeros(0)
         #: Per batch of added obstacles: (first disc, end disc, sub-grid of their capsules).
-        self.batches: list[tuple[int, int, tuple[Vec, Vec]]] = []
+        self.batches: list[tuple[int, int, CellIndex]] = []
         self.deps: dict[tuple[int, int], tuple[tuple[Vec, ...], int]] = {}
         self.work = 0
         self.add(active)
@@ -104,7 +120,7 @@ class _Tangents:
         rel = np.mod(th - self.phi[j], TWO_PI)
         return np.asarray((self.span[j] >= TWO_PI - 1e-12) | (rel <= self.span[j] + 1e-9))
 
-    def _free(self, p: Vec, q: Vec, index: tuple[Vec, Vec] | None = None) -> Vec:
+    def _free(self, p: Vec, q: Vec, index: CellIndex | None = None) -> Vec:
         d = q - p
         ln = np.hypot(d[:, 0], d[:, 1])
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -117,8 +133,9 @@ class _Tangents:
     def legs(
         self, ci: Vec, ri: float, oi: int, i: int, lo: int = 0, hi: int = -1, goal: bool = True
     ) -> tuple[Vec, ...]:
-        """Free tangent legs leaving disc ``i`` (or a point, ``i = -1``) turning ``oi``: to
-        the active discs ``lo .. hi - 1`` (both turning directions) and to the goal.
+        """Tangent legs leaving disc ``i`` (or a point, ``i = -1``) turning ``oi``, inside the
+        normal cones, not yet checked against obstacles: to the active discs ``lo .. hi - 1``
+        (both turning directions) and to the goal.
 
         Returns (departure angle, target disc (-1 = goal), target turn, arrival angle,
         length, departure point, arrival point)."""
@@ -148,28 +165,76 @@ class _Tangents:
         disc_t = tj >= 0
         good[disc_t] &= self.in_cone(tj[disc_t], th_j[disc_t])
         sel = np.nonzero(good)[0]
-        free = self._free(pi_[sel], pj[sel])
-        sel = sel[free]
         length = np.sqrt(np.maximum(dist[sel] ** 2 - k[sel] ** 2, 0.0))
         return th_i[sel], tj[sel], oj[sel], th_j[sel], length, pi_[sel], pj[sel]
 
-    def departures(self, j: int, o: int) -> tuple[Vec, ...]:
-        """Legs from disc j turning o (j = -1: from the start), brought up to date."""
-        key = (j, o)
-        ci, ri = (self.start, 0.0) if j < 0 else (self.c[j], float(self.r[j]))
+    def stale(self, key: tuple[int, int]) -> bool:
         got = self.deps.get(key)
-        if got is None:
-            legs = self.legs(ci, ri, o, j)
-        else:
-            legs, version = got
-            for lo, hi, grid in self.batches[version:]:
-                if len(legs[0]):
-                    ok = self._free(legs[5], legs[6], grid)
-                    legs = tuple(x[ok] for x in legs)
-                more = self.legs(ci, ri, o, j, lo, hi, goal=False)
-                legs = tuple(np.concatenate([x, y]) for x, y in zip(legs, more, strict=True))
-        self.deps[key] = (legs, len(self.batches))
-        return legs
+        return got is None or got[1] < len(self.batches)
+
+    def prefetch(self, keys: list[tuple[int, int]]) -> None:
+        """Bring the free legs of discs ``keys`` (disc, turn; disc -1: the start) up to
+        date, all in one check per obstacle batch: a check is mostly per-call cost, and one
+        disc has only a few dozen legs to check.
+
+        A new key gets every tangent leg, checked against all active obstacles; a cached
+        key's legs are checked again only against the obstacles added since, and it gets
+        the legs to the discs added since."""
+        nb = len(self.batches)
+        fresh: list[tuple[Vec, ...]] = []
+        old: list[tuple[tuple[int, int], tuple[Vec, ...], int]] = []
+        todo: list[tuple[int, int]] = []
+        for key in dict.fromkeys(keys):
+            if not self.stale(key):
+                continue
+            j, o = key
+            ci, ri = (self.start, 0.0) if j < 0 else (self.c[j], float(self.r[j]))
+            got = self.deps.get(key)
+            todo.append(key)
+            if got is None:
+                old.append((key, _NO_LEGS, nb))
+                fresh.append(self.legs(ci, ri, o, j))
+            else:
+                legs, version = got
+                old.append((key, legs, version))
+                parts = [
+                    self.legs(ci, ri, o, j, lo, hi, goal=False)
+                    for lo, hi, _ in self.batches[version:]
+                ]
+                fresh.append(tuple(np.concatenate(x) for x in zip(*parts, strict=True)))
+        if not todo:
+            return
+        keep = [np.ones(len(legs[0]), bool) for _, legs, _ in old]
+        for b in range(min(v for _, _, v in old), nb):
+            grid = self.batches[b][2]
+            who = [k for k, (_, legs, v) in enumerate(old) if v <= b and len(legs[0])]
+            if not who:
+                continue
+            ok = self._free(
+                np.concatenate([old[k][1][5] for k in who]),
+                np.concatenate([old[k][1][6] for k in who]),
+                grid,
+            )
+            for k, part in zip(
+                who, np.split(ok, np.cumsum([len(old[k][1][0]) for k in who])[:-1]), strict=True
+            ):
+                keep[k] &= part
+        sizes = [len(f[0]) for f in fresh]
+        ok = self._free(
+            np.concatenate([f[5] for f in fresh]), np.concatenate([f[6] for f in fresh])
+        )
+        for (key, legs, _), kept, new, free in zip(
+            old, keep, fresh, np.split(ok, np.cumsum(sizes)[:-1]), strict=True
+        ):
+            joined = tuple(
+                np.concatenate([x[kept], y[free]]) for x, y in zip(legs, new, strict=True)
+            )
+            self.deps[key] = (joined, nb)
+
+    def departures(self, j: int, o: int) -> tuple[Vec, ...]:
+        """Free legs from disc j turning o (j = -1: from the start), brought up to date."""
+        self.prefetch([(j, o)])
+        return self.deps[(j, o)][0]
 
     def arc(self, j: int, o: int, th_a: float, th_d: Vec) -> Vec:
         """Arc angle from arrival ``th_a`` to each departure along disc j turning o; inf
@@ -229,6 +294,11 @@ class _Tangents:
                 continue
             if j < 0:
                 return g, *self._unwind(idx, nodes)
+            if self.stale((j, o)):
+                # The discs the search will most likely leave next, checked together.
+                ahead = [(nodes[e[2]][0], nodes[e[2]][1]) for e in heap[:PREFETCH_SCAN]]
+                ahead = [k for k in ahead if k[0] >= 0 and self.stale(k)]
+                self.prefetch([(j, o), *ahead[: PREFETCH - 1]])
             legs = self.departures(j, o)
             arcs = self.arc(j, o, th, legs[0])
             expand(g, legs, arcs, float(self.r[j]), idx)

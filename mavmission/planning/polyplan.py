@@ -22,6 +22,7 @@ import itertools
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -127,10 +128,10 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
     seen: set[int] = set()
     guides = [guide]
     big = True
-    cache: dict[int, LineSet] = {-1: _source_lines(world, start, 0.0, -1, 0)}
-    seen_s = _LAST_SEEN[0]
-    cache[-2] = _source_lines(world, goal, 0.0, -1, 1)
-    seen_g = _LAST_SEEN[0]
+    (start_lines, seen_s), (goal_lines, seen_g) = _source_lines(
+        world, [_Source(start, 0.0, -1, 0), _Source(goal, 0.0, -1, 1)]
+    )
+    cache: dict[int, LineSet] = {-1: start_lines, -2: goal_lines}
     # Discs the start or the goal sees directly, best detour first: where few-turn routes
     # that the shortest path does not touch turn.
     vis = np.unique(np.concatenate([seen_s, seen_g]))
@@ -146,13 +147,9 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
         if not len(sources) and _round:
             break
         seen.update(int(s) for s in sources)
-        for i in sources:
-            cache[int(i)] = LineSet.concat(
-                [
-                    _source_lines(world, world.dc[i], float(world.dr[i]), int(i), 2),
-                    _arc_lines(world, int(i)),
-                ]
-            )
+        disc_sources = [_Source(world.dc[i], float(world.dr[i]), int(i), 2) for i in sources]
+        for i, (lines, _) in zip(sources, _source_lines(world, disc_sources), strict=True):
+            cache[int(i)] = lines
         lines = best_lines(LineSet.concat(list(cache.values())), MAX_LINES)
         lines = prune_lines(lines, start, goal, best_cost, tc)
         lap("lines")
@@ -253,82 +250,142 @@ def _tangent_radius(world: PolyWorld, r: Vec | float) -> Vec:
     return np.asarray(np.asarray(r, float) + world.margin + TANGENT_PAD)
 
 
-def _source_lines(world: PolyWorld, ci: Vec, ri: float, i: int, kind: int) -> LineSet:
-    """Free tangent lines from a point (``ri = 0``) or from disc ``i`` to every disc."""
-    if not world.nd:
-        return LineSet.empty()
-    rs = float(_tangent_radius(world, ri)) if ri > 0 else 0.0
-    rj = _tangent_radius(world, world.dr)
+@dataclass(frozen=True)
+class _Source:
+    """Where a fan of tangent lines starts: a point (``r = 0``: the start, the goal) or disc
+    ``i`` of the world; ``kind`` as in :class:`~mavmission.planning.lanes.LineSet`."""
+
+    centre: Vec
+    r: float
+    i: int
+    kind: int
+
+
+def _source_lines(world: PolyWorld, sources: list[_Source]) -> list[tuple[LineSet, Vec]]:
+    """Per source: its free tangent lines to every disc (for a disc source, also the lines
+    around its own arc, :func:`_arc_tangents`), and the discs it reaches with a free
+    tangent chord.
+
+    Each grid walk is one call for all the sources together: a walk costs mostly per call,
+    and one source has only a few hundred rays."""
+    if not world.nd or not sources:
+        return [(LineSet.empty(), np.zeros(0, int)) for _ in sources]
     step = 2 * math.pi / FAN_BINS
     theta = step * np.arange(FAN_BINS)
     dirs = np.stack([np.cos(theta), np.sin(theta)], axis=1)
     nrm = np.stack([-dirs[:, 1], dirs[:, 0]], axis=1)
-    turns = (1, -1) if rs > 0 else (1,)
-    fan: dict[int, Vec] = {}
-    for oi in turns:
-        origin = ci[None, :] - (oi * rs) * nrm
-        fan[oi] = world.free_length(origin, dirs, np.inf)
-    P, U = [], []
-    SEEN: list[Vec] = []
-    delta_all = world.dc - ci
+    radius = [float(_tangent_radius(world, s.r)) if s.r > 0 else 0.0 for s in sources]
+    turns = [(1, -1) if rs > 0 else (1,) for rs in radius]
+    # 1. The fans: how far each direction is free.
+    origins = [
+        s.centre[None, :] - (oi * rs) * nrm
+        for s, rs, ts in zip(sources, radius, turns, strict=True)
+        for oi in ts
+    ]
+    fans = iter(
+        world.free_length(
+            np.concatenate(origins), np.tile(dirs, (len(origins), 1)), np.inf
+        ).reshape(-1, FAN_BINS)
+    )
+    # 2. The tangent chords the fans let through, checked in one walk.
+    chords = [
+        _chords(world, s, rs, {oi: next(fans) for oi in ts}, step)
+        for s, rs, ts in zip(sources, radius, turns, strict=True)
+    ]
+    p = np.concatenate([c[0] for c in chords])
+    u = np.concatenate([c[1] for c in chords])
+    length = np.concatenate([c[2] for c in chords])
+    reached = length <= world.free_length(p, u, length + 1e-9) + 1e-9
+    # 3. Every line's free run, in one walk each way: per source its chords, then its arc.
+    arcs = [
+        _arc_tangents(world, s.i) if s.kind == 2 else (np.zeros((0, 2)), np.zeros((0, 2)))
+        for s in sources
+    ]
+    lines_p = np.concatenate([x for c, a in zip(chords, arcs, strict=True) for x in (c[0], a[0])])
+    lines_u = np.concatenate([x for c, a in zip(chords, arcs, strict=True) for x in (c[1], a[1])])
+    kind = np.concatenate(
+        [
+            x
+            for s, c, a in zip(sources, chords, arcs, strict=True)
+            for x in (np.full(len(c[0]), s.kind), np.full(len(a[0]), 2))
+        ]
+    )
+    good, lo, hi = _runs(world, lines_p, lines_u, kind)
+    out = []
+    line_end = np.cumsum([len(c[0]) + len(a[0]) for c, a in zip(chords, arcs, strict=True)])
+    chord_end = np.cumsum([len(c[0]) for c in chords])
+    for k, c in enumerate(chords):
+        sl = slice(int(line_end[k]) - len(c[0]) - len(arcs[k][0]), int(line_end[k]))
+        keep = good[sl]
+        lines = LineSet(
+            lines_p[sl][keep], lines_u[sl][keep], kind[sl][keep], lo[sl][keep], hi[sl][keep]
+        )
+        ch = slice(int(chord_end[k]) - len(c[0]), int(chord_end[k]))
+        out.append((lines, np.unique(c[3][reached[ch]])))
+    return out
+
+
+def _chords(
+    world: PolyWorld, s: _Source, rs: float, fan: dict[int, Vec], step: float
+) -> tuple[Vec, Vec, Vec, Vec]:
+    """Tangent chords from source ``s`` (tangent radius ``rs``) to the discs, inside both
+    normal cones, that the source's fan lets through: (origin, direction, length, disc)."""
+    rj = _tangent_radius(world, world.dr)
+    delta_all = world.dc - s.centre
     dist_all = np.hypot(delta_all[:, 0], delta_all[:, 1])
     # No chord can be longer than the longest fan ray (plus slack): the rest is far away.
     far = max(float(f.max()) for f in fan.values())
     near = dist_all - rj - rs <= far * (1 + step) + 1e-6
-    if 0 <= i < world.nd:
-        near[i] = False
+    if 0 <= s.i < world.nd:
+        near[s.i] = False
     cand = np.nonzero(near)[0]
-    for oi in turns:
+    P, U, L, J = [], [], [], []
+    for oi in fan:
         for oj in (1, -1):
-            delta = np.zeros_like(delta_all)
-            dist = np.zeros_like(dist_all)
-            delta[cand], dist[cand] = delta_all[cand], dist_all[cand]
             k = oj * rj - oi * rs
-            ok = dist[cand] > np.abs(k[cand]) + 1e-9
+            ok = dist_all[cand] > np.abs(k[cand]) + 1e-9
             j = cand[ok]
-            gamma = np.arctan2(delta[j, 1], delta[j, 0]) - np.arcsin(k[j] / dist[j])
+            gamma = np.arctan2(delta_all[j, 1], delta_all[j, 0]) - np.arcsin(k[j] / dist_all[j])
             n = np.stack([-np.sin(gamma), np.cos(gamma)], axis=1)
             th_j = np.arctan2(-oj * n[:, 1], -oj * n[:, 0])
             good = _in_cone(world, j, th_j)
             if rs > 0:
                 th_i = np.arctan2(-oi * n[:, 1], -oi * n[:, 0])
-                good &= _in_cone(world, np.full(len(j), i), th_i)
-            length = np.sqrt(np.maximum(dist[j] ** 2 - k[j] ** 2, 0.0))
+                good &= _in_cone(world, np.full(len(j), s.i), th_i)
+            length = np.sqrt(np.maximum(dist_all[j] ** 2 - k[j] ** 2, 0.0))
             g = np.mod(gamma, 2 * math.pi)
             b0 = np.floor(g / step).astype(int) % FAN_BINS
             b1 = (b0 + 1) % FAN_BINS
             reach = np.maximum(fan[oi][b0], fan[oi][b1])
             tol = np.sqrt(2.0 * rj[j] * length * step) + length * step + 1e-6
             good &= reach >= length - tol
-            s = np.nonzero(good)[0]
-            P.append(ci[None, :] - (oi * rs) * n[s])
-            U.append(np.stack([np.cos(gamma[s]), np.sin(gamma[s])], axis=1))
-            reached = length[s] <= world.free_length(P[-1], U[-1], length[s] + 1e-9) + 1e-9
-            SEEN.append(j[s][reached])
-    p = np.concatenate(P) if P else np.zeros((0, 2))
-    u = np.concatenate(U) if U else np.zeros((0, 2))
-    _LAST_SEEN[:] = [np.unique(np.concatenate(SEEN)) if SEEN else np.zeros(0, int)]
-    return _runs(world, p, u, kind)
+            sel = np.nonzero(good)[0]
+            P.append(s.centre[None, :] - (oi * rs) * n[sel])
+            U.append(np.stack([np.cos(gamma[sel]), np.sin(gamma[sel])], axis=1))
+            L.append(length[sel])
+            J.append(j[sel])
+    return np.concatenate(P), np.concatenate(U), np.concatenate(L), np.concatenate(J)
 
 
-#: The discs the last :func:`_source_lines` call reached with a free tangent chord.
-_LAST_SEEN: list[Vec] = [np.zeros(0, int)]
-
-
-def _runs(world: PolyWorld, p: Vec, u: Vec, kind: int) -> LineSet:
-    """Each line's exact free run around ``p`` (dropped when ``p`` itself is blocked)."""
+def _runs(world: PolyWorld, p: Vec, u: Vec, kind: Vec) -> tuple[Vec, Vec, Vec]:
+    """Each line's exact free run ``[lo, hi]`` around ``p``, and whether it is kept: a
+    disc's line (kind 2) when ``p`` is not blocked, a start or goal line when ``p`` keeps
+    the planning radius."""
     if not len(p):
-        return LineSet.empty()
+        return np.zeros(0, bool), np.zeros(0), np.zeros(0)
     fwd = world.free_length(p, u, np.inf)
     back = world.free_length(p, -u, np.inf)
-    good = (fwd > 1e-9) & (back > 1e-9) if kind == 2 else world.points_ok(p)
+    disc = kind == 2
+    good = np.where(disc, (fwd > 1e-9) & (back > 1e-9), False)
+    if not disc.all():
+        good[~disc] = world.points_ok(p[~disc])
     lo = -back + 1e-9
     hi = fwd - 1e-9
     good &= hi > lo
-    return LineSet(p[good], u[good], np.full(int(good.sum()), kind), lo[good], hi[good])
+    return good, lo, hi
 
 
-def _arc_lines(world: PolyWorld, i: int) -> LineSet:
+def _arc_tangents(world: PolyWorld, i: int) -> tuple[Vec, Vec]:
     """Tangent lines of disc ``i`` every ARC_STEP_DEG inside its normal cone."""
     span = float(world.dspan[i])
     k = max(2, math.ceil(math.degrees(span) / ARC_STEP_DEG) + 1)
@@ -336,7 +393,7 @@ def _arc_lines(world: PolyWorld, i: int) -> LineSet:
     nrm = np.stack([np.cos(ang), np.sin(ang)], axis=1)
     p = world.dc[i] + float(_tangent_radius(world, world.dr[i])) * nrm
     u = np.stack([-nrm[:, 1], nrm[:, 0]], axis=1)
-    return _runs(world, p, u, 2)
+    return p, u
 
 
 def _in_cone(world: PolyWorld, j: Vec, th: Vec) -> Vec:

@@ -30,7 +30,7 @@ from mavmission.planning.problem import PLANNING_MARGIN_M, Problem
 
 Vec = np.ndarray[Any, Any]
 
-__all__ = ["LB_SHRINK", "PolyWorld"]
+__all__ = ["LB_SHRINK", "CellIndex", "PolyWorld"]
 
 #: The lower bound and the no-path proofs use obstacles shrunk by this much (metres), so that
 #: rounding can only weaken a bound or withhold a proof, never fake one.
@@ -44,8 +44,21 @@ REGISTER_PAD = 1.0
 DENSE_CELLS = 48
 #: The grid walk of :meth:`PolyWorld.free_length` takes at most this many cells per round.
 WALK_CELLS = 8
+#: :meth:`PolyWorld.free_length` walks at most this many rays at once (memory: a round holds
+#: a row per ray, cell and capsule).
+RAY_CHUNK = 8192
 #: Up to this many rays, :meth:`PolyWorld.free_length` steps through the grid in plain Python.
 SCALAR_RAYS = 16
+
+
+class CellIndex:
+    """Capsules per grid cell: cell c holds ``items[starts[c] : starts[c + 1]]``."""
+
+    def __init__(self, starts: Vec, items: Vec) -> None:
+        self.starts = starts
+        self.items = items
+        #: Per cell, whether it holds any capsule (a list: read one cell at a time).
+        self.occupied: list[bool] = (np.diff(starts) > 0).tolist()
 
 
 class PolyWorld:
@@ -223,6 +236,7 @@ class PolyWorld:
         if not self.n:
             self.cell_start = np.zeros(self.nx * self.ny + 1, int)
             self.cell_items = np.zeros(0, int)
+            self.grid = CellIndex(self.cell_start, self.cell_items)
             return
         grow = self.rho[:, None] + REGISTER_PAD
         blo = np.minimum(self.a, self.b) - grow
@@ -240,6 +254,7 @@ class PolyWorld:
         order = np.argsort(cell, kind="stable")
         self.cell_items = item[order]
         self.cell_start = np.searchsorted(cell[order], np.arange(self.nx * self.ny + 1))
+        self.grid = CellIndex(self.cell_start, self.cell_items)
 
     # ------------------------------------------------------------------ rays
 
@@ -250,7 +265,7 @@ class PolyWorld:
         tmax: Vec | float,
         *,
         rho: Vec | None = None,
-        index: tuple[Vec, Vec] | None = None,
+        index: CellIndex | None = None,
     ) -> Vec:
         """Exact free distance along each ray ``p + t u`` (unit ``u``), capped at ``tmax`` and
         at the workspace box: the first t within ``rho`` (default: planning radius) of a
@@ -259,6 +274,20 @@ class PolyWorld:
         p = np.asarray(p, float).reshape(-1, 2)
         u = np.asarray(u, float).reshape(-1, 2)
         m = len(p)
+        if m > RAY_CHUNK:
+            cap = np.broadcast_to(np.asarray(tmax, float), (m,))
+            return np.concatenate(
+                [
+                    self.free_length(
+                        p[k : k + RAY_CHUNK],
+                        u[k : k + RAY_CHUNK],
+                        cap[k : k + RAY_CHUNK],
+                        rho=rho,
+                        index=index,
+                    )
+                    for k in range(0, m, RAY_CHUNK)
+                ]
+            )
         best = np.broadcast_to(np.asarray(tmax, float), (m,)).copy()
         best = np.asarray(np.minimum(best, self._box_exit(p, u)))
         if not self.n or not m:
@@ -280,15 +309,14 @@ class PolyWorld:
         act = np.nonzero(inside & (best > 0))[0]
         ix, iy = cell[:, 0].copy(), cell[:, 1].copy()
         tnx, tny = tnext[:, 0].copy(), tnext[:, 1].copy()
-        starts, items = (self.cell_start, self.cell_items) if index is None else index
+        grid = self.grid if index is None else index
+        starts, items = grid.starts, grid.items
         # The walk takes 1, 2, 4, ... cells per ray per round (at most WALK_CELLS): a round's
         # numpy calls cost more than its arithmetic, and most rays stop within a few cells.
         # Looking at cells past the first hit is exact: every capsule met is a true hit, and
         # the answer is the least.
         if m <= SCALAR_RAYS:
-            return self._walk_few(
-                p, u, best, act, cell, step, tdelta, tnext, rho_all, starts, items
-            )
+            return self._walk_few(p, u, best, act, cell, step, tdelta, tnext, rho_all, grid)
         per_round = 1
         t_in = np.zeros(m)  # where each ray enters the cell it is in
         while len(act):
@@ -330,12 +358,12 @@ class PolyWorld:
         tdelta: Vec,
         tnext: Vec,
         rho_all: Vec,
-        starts: Vec,
-        items: Vec,
+        index: CellIndex,
     ) -> Vec:
         """:meth:`free_length`'s walk for a few rays: the same cells, stepped in plain Python
         (a numpy call per step costs more than the step), the capsules still in numpy."""
         ny, nx = self.ny, self.nx
+        occupied = index.occupied
         ix, iy = cell[:, 0].tolist(), cell[:, 1].tolist()
         tnx, tny = tnext[:, 0].tolist(), tnext[:, 1].tolist()
         sx, sy = step[:, 0].tolist(), step[:, 1].tolist()
@@ -351,9 +379,15 @@ class PolyWorld:
                 x, y, tx, ty, b = ix[r], iy[r], tnx[r], tny[r], bound[r]
                 alive = True
                 t_leave = 0.0
-                for _ in range(per_round):
-                    rays.append(r)
-                    cids.append(x * ny + y)
+                taken = 0
+                # Empty cells are stepped over here and do not count towards the round: on
+                # a sparse index (the bound's few active obstacles) a ray may cross many.
+                while taken < per_round:
+                    c = x * ny + y
+                    if occupied[c]:
+                        rays.append(r)
+                        cids.append(c)
+                        taken += 1
                     if tx <= ty:
                         t_leave = tx
                         x += sx[r]
@@ -368,8 +402,8 @@ class PolyWorld:
                 ix[r], iy[r], tnx[r], tny[r] = x, y, tx, ty
                 if alive:
                     going.append((r, t_leave))
-            if self._cut_rays(
-                p, u, best, np.asarray(rays), np.asarray(cids), rho_all, starts, items
+            if rays and self._cut_rays(
+                p, u, best, np.asarray(rays), np.asarray(cids), rho_all, index.starts, index.items
             ):
                 bound = best.tolist()
             walking = [r for r, t in going if t < bound[r]]
@@ -405,14 +439,14 @@ class PolyWorld:
         np.minimum.at(best, ray[hit], np.maximum(lo[hit], 0.0))
         return True
 
-    def subgrid(self, active: Vec) -> tuple[Vec, Vec]:
+    def subgrid(self, active: Vec) -> CellIndex:
         """The grid index restricted to the capsules where ``active`` is True."""
         keep = active[self.cell_items]
         counts = np.diff(self.cell_start)
         cell_of = np.repeat(np.arange(len(counts)), counts)
         kept = np.bincount(cell_of[keep], minlength=len(counts))
         starts = np.concatenate([[0], np.cumsum(kept)])
-        return starts, self.cell_items[keep]
+        return CellIndex(starts, self.cell_items[keep])
 
     def hits(self, p: Vec, q: Vec, rho: Vec | None = None) -> Vec:
         """Capsule indices within ``rho`` (default: the planning radius) of any segment p-q."""
