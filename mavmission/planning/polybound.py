@@ -131,13 +131,14 @@ class _Tangents:
         return np.asarray(free >= ln - 1e-9)
 
     def legs(
-        self, ci: Vec, ri: float, oi: int, i: int, lo: int = 0, hi: int = -1, goal: bool = True
-    ) -> tuple[Vec, ...]:
-        """Tangent legs leaving disc ``i`` (or a point, ``i = -1``) turning ``oi``, inside the
-        normal cones, not yet checked against obstacles: to the active discs ``lo .. hi - 1``
-        (both turning directions) and to the goal.
+        self, keys: list[tuple[int, int]], lo: int = 0, hi: int = -1, goal: bool = True
+    ) -> list[tuple[Vec, ...]]:
+        """Per key (disc, turn; disc -1: the start point): the tangent legs leaving it,
+        inside the normal cones, not yet checked against obstacles: to the active discs
+        ``lo .. hi - 1`` (both turning directions) and to the goal. One numpy pass for all
+        the keys.
 
-        Returns (departure angle, target disc (-1 = goal), target turn, arrival angle,
+        Each is (departure angle, target disc (-1 = goal), target turn, arrival angle,
         length, departure point, arrival point)."""
         hi = len(self.r) if hi < 0 else hi
         rng = np.arange(lo, hi)
@@ -146,27 +147,40 @@ class _Tangents:
         oj = np.concatenate([np.ones(len(rng)), -np.ones(len(rng)), [0] * len(tail)]).astype(int)
         cj = np.concatenate([self.c[lo:hi], self.c[lo:hi], self.goal[None, :][: len(tail)]])
         rj = np.concatenate([self.r[lo:hi], self.r[lo:hi], [0.0] * len(tail)])
-        keep = tj != i
-        tj, oj, cj, rj = tj[keep], oj[keep], cj[keep], rj[keep]
-        delta = cj - ci
+        # Disc -1 is the start: the last row.
+        c_all = np.vstack([self.c, self.start[None, :]])
+        r_all = np.concatenate([self.r, [0.0]])
+        ki = np.array([j for j, _ in keys], int)
+        ko = np.array([o for _, o in keys], int)
+        m = len(tj)
+        row = np.repeat(np.arange(len(keys)), m)
+        col = np.tile(np.arange(m), len(keys))
+        keep = tj[col] != ki[row]
+        row, col = row[keep], col[keep]
+        ci, ri, oi = c_all[ki[row]], r_all[ki[row]], ko[row]
+        delta = cj[col] - ci
         dist = np.hypot(delta[:, 0], delta[:, 1])
-        k = oj * rj - oi * ri
+        k = oj[col] * rj[col] - oi * ri
         ok = dist > np.abs(k) + 1e-12
-        tj, oj, cj, rj, delta, dist, k = (x[ok] for x in (tj, oj, cj, rj, delta, dist, k))
+        row, col, ci, ri, oi, delta, dist, k = (
+            x[ok] for x in (row, col, ci, ri, oi, delta, dist, k)
+        )
         gamma = np.arctan2(delta[:, 1], delta[:, 0]) - np.arcsin(k / dist)
         n = np.stack([-np.sin(gamma), np.cos(gamma)], axis=1)
-        pi_ = ci[None, :] - (oi * ri) * n
-        pj = cj - (oj * rj)[:, None] * n
-        th_i = np.arctan2(-oi * n[:, 1], -oi * n[:, 0]) if ri > 0 else np.zeros(len(n))
-        th_j = np.arctan2(-(oj[:, None] * n)[:, 1], -(oj[:, None] * n)[:, 0])
+        pi_ = ci - (oi * ri)[:, None] * n
+        pj = cj[col] - (oj[col] * rj[col])[:, None] * n
+        th_i = np.where(ri > 0, np.arctan2(-oi * n[:, 1], -oi * n[:, 0]), 0.0)
+        th_j = np.arctan2(-(oj[col, None] * n)[:, 1], -(oj[col, None] * n)[:, 0])
         good = np.ones(len(n), bool)
-        if i >= 0:
-            good &= self.in_cone(np.full(len(n), i), th_i)
-        disc_t = tj >= 0
-        good[disc_t] &= self.in_cone(tj[disc_t], th_j[disc_t])
+        from_disc = ki[row] >= 0
+        good[from_disc] &= self.in_cone(ki[row][from_disc], th_i[from_disc])
+        disc_t = tj[col] >= 0
+        good[disc_t] &= self.in_cone(tj[col][disc_t], th_j[disc_t])
         sel = np.nonzero(good)[0]
         length = np.sqrt(np.maximum(dist[sel] ** 2 - k[sel] ** 2, 0.0))
-        return th_i[sel], tj[sel], oj[sel], th_j[sel], length, pi_[sel], pj[sel]
+        cols = (th_i[sel], tj[col[sel]], oj[col[sel]], th_j[sel], length, pi_[sel], pj[sel])
+        ends = np.searchsorted(row[sel], np.arange(len(keys) + 1))
+        return [tuple(x[ends[q] : ends[q + 1]] for x in cols) for q in range(len(keys))]
 
     def stale(self, key: tuple[int, int]) -> bool:
         got = self.deps.get(key)
@@ -181,29 +195,23 @@ class _Tangents:
         key's legs are checked again only against the obstacles added since, and it gets
         the legs to the discs added since."""
         nb = len(self.batches)
-        fresh: list[tuple[Vec, ...]] = []
-        old: list[tuple[tuple[int, int], tuple[Vec, ...], int]] = []
-        todo: list[tuple[int, int]] = []
-        for key in dict.fromkeys(keys):
-            if not self.stale(key):
-                continue
-            j, o = key
-            ci, ri = (self.start, 0.0) if j < 0 else (self.c[j], float(self.r[j]))
-            got = self.deps.get(key)
-            todo.append(key)
-            if got is None:
-                old.append((key, _NO_LEGS, nb))
-                fresh.append(self.legs(ci, ri, o, j))
-            else:
-                legs, version = got
-                old.append((key, legs, version))
-                parts = [
-                    self.legs(ci, ri, o, j, lo, hi, goal=False)
-                    for lo, hi, _ in self.batches[version:]
-                ]
-                fresh.append(tuple(np.concatenate(x) for x in zip(*parts, strict=True)))
+        todo = [key for key in dict.fromkeys(keys) if self.stale(key)]
         if not todo:
             return
+        old = [(key, *self.deps[key]) if key in self.deps else (key, _NO_LEGS, nb) for key in todo]
+        # New legs: every leg of a new key; for a cached key, those to each batch's discs.
+        parts: list[list[tuple[Vec, ...]]] = [[] for _ in todo]
+        new_keys = [q for q, (_, _, v) in enumerate(old) if v == nb]
+        if new_keys:
+            for q, legs in zip(new_keys, self.legs([todo[q] for q in new_keys]), strict=True):
+                parts[q].append(legs)
+        for b, (lo, hi, _) in enumerate(self.batches):
+            who = [q for q, (_, _, v) in enumerate(old) if v <= b]
+            if who:
+                more = self.legs([todo[q] for q in who], lo, hi, goal=False)
+                for q, legs in zip(who, more, strict=True):
+                    parts[q].append(legs)
+        fresh = [tuple(np.concatenate(x) for x in zip(*pq, strict=True)) for pq in parts]
         keep = [np.ones(len(legs[0]), bool) for _, legs, _ in old]
         for b in range(min(v for _, _, v in old), nb):
             grid = self.batches[b][2]
