@@ -40,6 +40,8 @@ LB_FLOOR = 1e-9
 #: Capsules are registered in the grid this much wider, so that queries may ask about a
 #: neighbourhood of up to this size (metres) around a path.
 REGISTER_PAD = 1.0
+#: Extra radius (metres) of a capsule's bounding disc in the quick rejection test.
+BOUND_SLACK = 1e-6
 #: Segments whose bounding box covers at most this many grid cells are checked densely.
 DENSE_CELLS = 48
 #: The grid walk of :meth:`PolyWorld.free_length` takes at most this many cells per round.
@@ -143,6 +145,11 @@ class PolyWorld:
                 self.length[:, None] > 0, seg / self.length[:, None], np.array([1.0, 0.0])
             )
         self.rho = self.base + margin
+        #: Bounding disc of each capsule (with the planning radius), for quick rejections;
+        #: a hair wider, so that rounding can never reject a capsule that cuts.
+        self.mid = 0.5 * (self.a + self.b)
+        self.half = 0.5 * self.length + BOUND_SLACK
+        self.reach = self.half + self.rho
         # At least a hair: with zero inflation a path may touch an edge but never cross it,
         # and a crossing must still block (distance 0 < rho).
         self.rho_lb = np.maximum(self.base - LB_SHRINK, LB_FLOOR)
@@ -430,6 +437,18 @@ class PolyWorld:
             return False
         ray = np.repeat(ray_of_cell, cnt)
         it = items[np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)]
+        # Most pairs miss by far: test the capsule's bounding disc first (centre: the
+        # segment's midpoint). A pair that fails cannot cut the ray before its best hit.
+        reach = self.reach if rho_all is self.rho else self.half[it] + rho_all[it]
+        reach = reach[it] if rho_all is self.rho else reach
+        d = self.mid[it] - p[ray]
+        ur = u[ray]
+        along = d[:, 0] * ur[:, 0] + d[:, 1] * ur[:, 1]
+        across = d[:, 1] * ur[:, 0] - d[:, 0] * ur[:, 1]
+        near = (np.abs(across) < reach) & (along > -reach) & (along - reach < best[ray])
+        if not near.any():
+            return False
+        ray, it = ray[near], it[near]
         lo, hi = _capsule_intervals(
             p[ray], u[ray], self.a[it], self.e[it], self.length[it], rho_all[it]
         )
