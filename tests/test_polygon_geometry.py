@@ -93,6 +93,9 @@ def test_segment_corridor_clearance_matches_shapely(
 ) -> None:
     seg = LineString([a, b]) if a != b else Point(a)
     dist = seg.distance(LineString(line))
+    # GEOS answers inf for a line whose vertices differ only by ~1e-271 (seen with
+    # hypothesis): no reference there.
+    assume(math.isfinite(dist))
     width = half + r
     assume(abs(dist - width) > 1e-7)
     ok = check_path([a, b], *NONE, corridors=[np.array(line)], corridor_widths=[width]).ok
