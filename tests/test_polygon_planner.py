@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mavmission.planning import polyworld
 from mavmission.planning.dispatch import plan
 from mavmission.planning.polyworld import PolyWorld, _capsule_intervals
 from mavmission.planning.problem import PlanStatus, Problem
@@ -171,6 +172,20 @@ def test_zero_inflation_goes_around_a_polygon_touching_it() -> None:
     assert result.stats["length_bound"] == pytest.approx(exact, abs=1e-6)
 
 
+def _rock_world(shapes: list[tuple[float, float, float, int]]) -> PolyWorld:
+    lines = []
+    for x, y, size, sides in shapes:
+        ring = [
+            [
+                round(x + size * math.cos(2 * math.pi * k / sides), 3),
+                round(y + size * math.sin(2 * math.pi * k / sides), 3),
+            ]
+            for k in range(sides)
+        ]
+        lines.append(f"  - {{polygon: {ring}}}\n")
+    return PolyWorld(problem("obstacles:\n" + "".join(lines), "[-60, -60]", "[60, 60]"))
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     st.lists(
@@ -185,17 +200,7 @@ def test_the_ray_walk_finds_the_first_capsule_a_brute_force_finds(
 ) -> None:
     # free_length walks the grid a few cells per round; every capsule tried against every
     # ray must give the same first hit, to the bit.
-    lines = []
-    for x, y, size, sides in shapes:
-        ring = [
-            [
-                round(x + size * math.cos(2 * math.pi * k / sides), 3),
-                round(y + size * math.sin(2 * math.pi * k / sides), 3),
-            ]
-            for k in range(sides)
-        ]
-        lines.append(f"  - {{polygon: {ring}}}\n")
-    world = PolyWorld(problem("obstacles:\n" + "".join(lines), "[-60, -60]", "[60, 60]"))
+    world = _rock_world(shapes)
     rng = np.random.default_rng(seed)
     p = rng.uniform(world.search_lo, world.search_hi, (200, 2))
     ang = rng.uniform(0, 2 * math.pi, 200)
@@ -222,3 +227,44 @@ def test_the_ray_walk_finds_the_first_capsule_a_brute_force_finds(
         if hit.any():
             want[k] = min(want[k], float(np.maximum(lo[hit], 0.0).min()))
     assert np.array_equal(got, want)
+    # Many rays are walked in chunks: the same answers.
+    monkey = pytest.MonkeyPatch()
+    monkey.setattr(polyworld, "RAY_CHUNK", 7)
+    try:
+        assert np.array_equal(world.free_length(p, u, cap), got)
+    finally:
+        monkey.undo()
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(0.2, 9.0), st.integers(3, 7)),
+        min_size=1,
+        max_size=25,
+    ),
+    st.integers(0, 2**32 - 1),
+    st.floats(0.01, 20.0),
+)
+def test_the_local_check_of_a_vertex_move_agrees_with_the_full_check(
+    shapes: list[tuple[float, float, float, int]], seed: int, step: float
+) -> None:
+    # The polish moves a vertex by at most a step, after its neighbours moved by at most two:
+    # checked against only the capsules near the old legs, every answer is the full one.
+    world = _rock_world(shapes)
+    rng = np.random.default_rng(seed)
+    legs = rng.uniform(world.search_lo, world.search_hi, (3, 2))
+    check = world.near(legs, 3 * step)
+
+    def within(c: np.ndarray, r: float, n: int) -> np.ndarray:
+        ang = rng.uniform(0, 2 * math.pi, n)
+        return c + (r * np.sqrt(rng.uniform(0, 1, n)))[:, None] * np.stack(
+            [np.cos(ang), np.sin(ang)], axis=1
+        )
+
+    a = within(legs[0], 2 * step, 40)
+    w = within(legs[1], 3 * step, 40)
+    b = within(legs[2], 2 * step, 40)
+    starts = np.vstack([a, w])
+    ends = np.vstack([w, b])
+    assert np.array_equal(check(starts, ends), world.segments_free(starts, ends))

@@ -809,6 +809,7 @@ def refine_path(
     else:
         v = rng.normal(size=(26, 3))
         base_dirs = list(v / np.linalg.norm(v, axis=1)[:, None])
+    near = getattr(obs, "near", None)
     for _ in range(rounds):
         if time.monotonic() > deadline:
             break
@@ -817,6 +818,9 @@ def refine_path(
         pts = _merge_vertices(pts, obs, tc, max_turn)
         step = scale
         dirs_arr = np.array(base_dirs)
+        local: dict[
+            int, tuple[np.ndarray, float, Callable[[np.ndarray, np.ndarray], np.ndarray]]
+        ] = {}
         while step > min_step * scale and time.monotonic() <= deadline:
             moved = False
             for i in range(1, len(pts) - 1):
@@ -833,7 +837,22 @@ def refine_path(
                     continue
                 w = w[better]
                 m = len(w)
-                free = obs.segments_free(
+                check: Callable[[np.ndarray, np.ndarray], np.ndarray] = obs.segments_free
+                if near is not None:
+                    # Every move stays within ``step`` of the legs a-v-b: a world that can
+                    # gather the capsules near them checks the moves against those only,
+                    # gathered 3 steps wide and again once a vertex has moved 2 steps.
+                    legs = np.array([a, v, b])
+                    got = local.get(i)
+                    if (
+                        got is None
+                        or got[1] != step
+                        or float(np.max(np.hypot(*(legs - got[0]).T))) > 2 * step
+                    ):
+                        got = (legs, step, near(legs, 3 * step))
+                        local[i] = got
+                    check = got[2]
+                free = check(
                     np.vstack([np.repeat(a[None], m, axis=0), w]),
                     np.vstack([w, np.repeat(b[None], m, axis=0)]),
                 )

@@ -20,8 +20,9 @@ hit, so a blocked ray costs a few cells whatever the map size.
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -501,6 +502,52 @@ class PolyWorld:
             out.append(it[dist < rho_all[it]])
         return np.unique(np.concatenate(out)) if out else np.zeros(0, int)
 
+    def near(self, pts: Vec, extra: float) -> Callable[[Vec, Vec], Vec]:
+        """An exact :meth:`segments_free` for segments that stay within ``extra`` of the
+        polyline ``pts`` (the local optimisation's moves of one vertex by at most
+        ``extra``): only the capsules within reach of the polyline can block them, and
+        those are found once."""
+        pts = np.asarray(pts, float).reshape(-1, 2)
+        found: list[Vec] = []
+        for p, q in itertools.pairwise(pts):
+            lo = np.minimum(p, q) - extra
+            hi = np.maximum(p, q) + extra
+            c0 = np.clip(np.floor((lo - self.glo) / self.cs).astype(int), 0, None)
+            c1 = np.minimum(
+                np.floor((hi - self.glo) / self.cs).astype(int), [self.nx - 1, self.ny - 1]
+            )
+            if np.any(c1 < c0):
+                continue
+            gx, gy = np.meshgrid(np.arange(c0[0], c1[0] + 1), np.arange(c0[1], c1[1] + 1))
+            cid = (gx * self.ny + gy).ravel()
+            found.append(self.cell_items[_ranges(self.cell_start[cid], self.cell_start[cid + 1])])
+        ids = np.unique(np.concatenate(found)) if found else np.zeros(0, int)
+        if len(ids) and len(pts) > 1:
+            # Keep those within reach of some leg of the polyline (a hair wider: rounding).
+            reach = self.rho[ids] + extra + BOUND_SLACK
+            close = np.zeros(len(ids), bool)
+            for p, q in itertools.pairwise(pts):
+                if np.any(p != q):
+                    close |= _seg_seg_distance(p, q, self.a[ids], self.b[ids]) < reach
+                else:
+                    close |= _point_seg_distance(p, self.a[ids], self.b[ids]) < reach
+            ids = ids[close]
+        ca, cb, crho = self.a[ids], self.b[ids], self.rho[ids]
+
+        def segments_free(a: Vec, b: Vec) -> Vec:
+            a = np.asarray(a, float).reshape(-1, 2)
+            b = np.asarray(b, float).reshape(-1, 2)
+            ok = self.in_box_many(a) & self.in_box_many(b)
+            if not len(ids) or not len(a):
+                return ok
+            row = np.repeat(np.arange(len(a)), len(ids))
+            col = np.tile(np.arange(len(ids)), len(a))
+            dist = _seg_seg_distance_rows(a[row], b[row], ca[col], cb[col])
+            ok[row[dist < crho[col]]] = False
+            return ok
+
+        return segments_free
+
     # ------------------------------------------------------------------ segments
 
     def _box_exit(self, p: Vec, u: Vec) -> Vec:
@@ -696,3 +743,12 @@ def _seg_seg_distance_rows(p: Vec, q: Vec, a: Vec, b: Vec) -> Vec:
     o3 = fx * (a[:, 1] - p[:, 1]) - fy * (a[:, 0] - p[:, 0])
     o4 = fx * (b[:, 1] - p[:, 1]) - fy * (b[:, 0] - p[:, 0])
     return np.asarray(np.where((o1 * o2 < 0) & (o3 * o4 < 0), 0.0, d))
+
+
+def _ranges(starts: Vec, ends: Vec) -> Vec:
+    """Concatenation of ``arange(s, e)`` for every pair."""
+    cnt = ends - starts
+    total = int(cnt.sum())
+    if not total:
+        return np.zeros(0, int)
+    return np.asarray(np.repeat(starts - np.cumsum(cnt) + cnt, cnt) + np.arange(total))
