@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from mavmission.planning import polyworld
 from mavmission.planning.dispatch import plan
+from mavmission.planning.polybound import poly_min_turns
 from mavmission.planning.polyworld import PolyWorld, _capsule_intervals
 from mavmission.planning.problem import PlanStatus, Problem
 from mavmission.world.mapfile import parse_map
@@ -172,7 +173,7 @@ def test_zero_inflation_goes_around_a_polygon_touching_it() -> None:
     assert result.stats["length_bound"] == pytest.approx(exact, abs=1e-6)
 
 
-def _rock_world(shapes: list[tuple[float, float, float, int]]) -> PolyWorld:
+def _rocks(shapes: list[tuple[float, float, float, int]]) -> Problem:
     lines = []
     for x, y, size, sides in shapes:
         ring = [
@@ -183,7 +184,7 @@ def _rock_world(shapes: list[tuple[float, float, float, int]]) -> PolyWorld:
             for k in range(sides)
         ]
         lines.append(f"  - {{polygon: {ring}}}\n")
-    return PolyWorld(problem("obstacles:\n" + "".join(lines), "[-60, -60]", "[60, 60]"))
+    return problem("obstacles:\n" + "".join(lines), "[-60, -60]", "[60, 60]")
 
 
 @settings(max_examples=60, deadline=None)
@@ -200,7 +201,7 @@ def test_the_ray_walk_finds_the_first_capsule_a_brute_force_finds(
 ) -> None:
     # free_length walks the grid a few cells per round; every capsule tried against every
     # ray must give the same first hit, to the bit.
-    world = _rock_world(shapes)
+    world = PolyWorld(_rocks(shapes))
     rng = np.random.default_rng(seed)
     p = rng.uniform(world.search_lo, world.search_hi, (200, 2))
     ang = rng.uniform(0, 2 * math.pi, 200)
@@ -251,7 +252,7 @@ def test_the_local_check_of_a_vertex_move_agrees_with_the_full_check(
 ) -> None:
     # The polish moves a vertex by at most a step, after its neighbours moved by at most two:
     # checked against only the capsules near the old legs, every answer is the full one.
-    world = _rock_world(shapes)
+    world = PolyWorld(_rocks(shapes))
     rng = np.random.default_rng(seed)
     legs = rng.uniform(world.search_lo, world.search_hi, (3, 2))
     check = world.near(legs, 3 * step)
@@ -268,3 +269,44 @@ def test_the_local_check_of_a_vertex_move_agrees_with_the_full_check(
     starts = np.vstack([a, w])
     ends = np.vstack([w, b])
     assert np.array_equal(check(starts, ends), world.segments_free(starts, ends))
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(0.2, 20.0), st.integers(3, 7)),
+        min_size=1,
+        max_size=25,
+    ),
+    st.integers(0, 2**32 - 1),
+)
+def test_two_turns_are_proved_only_where_no_point_sees_both_ends(
+    shapes: list[tuple[float, float, float, int]], seed: int
+) -> None:
+    # Judged by the independent checker: where the proof says 2, no corner point makes a
+    # valid one-turn path; where it says 0, the straight line is valid.
+    prob = _rocks(shapes)
+    world = PolyWorld(prob)
+    s, g = np.asarray(prob.start, float), np.asarray(prob.goal, float)
+    turns = poly_min_turns(world, s, g)
+    if turns == 0:
+        assert prob.check([tuple(s), tuple(g)]).ok
+    if turns == 2:
+        rng = np.random.default_rng(seed)
+        for x in rng.uniform(world.search_lo, world.search_hi, (150, 2)):
+            assert not prob.check([tuple(s), tuple(x), tuple(g)]).ok
+
+
+def test_a_start_inside_a_cup_needs_two_turns_in_the_bound() -> None:
+    # A cup around the start opening away from the goal: out, around, and in again.
+    body = """obstacles:
+  - {polygon: [[-20, -10], [-4, -10], [-4, 10], [-20, 10], [-20, 8], [-6, 8], [-6, -8], [-20, -8]]}
+"""
+    prob = problem(body, "[-10, 0]", "[20, 0]")
+    world = PolyWorld(prob)
+    assert poly_min_turns(world, np.array([-10.0, 0.0]), np.array([20.0, 0.0])) == 2
+    result = plan(prob)
+    assert result.status is PlanStatus.SOLVED
+    assert result.stats["min_turns"] == 2
+    assert result.lower_bound == pytest.approx(result.stats["length_bound"] + 2 * prob.turn_cost)
+    assert result.cost >= result.lower_bound

@@ -40,6 +40,8 @@ __all__ = [
     "length_bound_2d",
     "length_bound_3d",
     "min_turns_2d",
+    "reach_triangles",
+    "triangles_meet",
 ]
 
 #: Obstacles are shrunk by this much for bounds and certificates (rounding safety).
@@ -647,7 +649,6 @@ def _sector_triangles(
     R' = R / cos(pi/k).
     """
     step = TWO_PI / k
-    edges = step * np.arange(k + 1)
     reach = np.full(k, np.inf)
     if box is not None:
         lo, hi = box
@@ -675,6 +676,16 @@ def _sector_triangles(
                 t = d[disc] * np.cos(psi) - np.sqrt(np.maximum(0.0, rr[disc] ** 2 - sn**2))
                 worst = np.maximum(worst, t)
             np.minimum.at(reach, np.mod(b, k), worst)
+    return reach_triangles(q, reach)
+
+
+def reach_triangles(q: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """(k, 3, 2) triangles containing the sectors of ``q`` out to ``reach`` per bin (bin m:
+    directions [m, m+1] x 2pi/k): the sector of radius R lies inside the triangle
+    (q, q + R' u_m, q + R' u_m+1) with R' = R / cos(pi/k)."""
+    k = len(reach)
+    step = TWO_PI / k
+    edges = step * np.arange(k + 1)
     big = 1e9
     reach = np.minimum(reach, big) / math.cos(step / 2)
     u = np.stack([np.cos(edges), np.sin(edges)], axis=1)
@@ -714,6 +725,13 @@ def min_turns_2d(problem: Problem, bins: int = 720) -> int:
         box = (np.asarray(problem.bounds[0], float), np.asarray(problem.bounds[1], float))
     ts = _sector_triangles(s, c, r, box, bins)
     tg = _sector_triangles(g, c, r, box, bins)
+    return 1 if triangles_meet(ts, tg, box) else 2
+
+
+def triangles_meet(
+    ts: np.ndarray, tg: np.ndarray, box: tuple[np.ndarray, np.ndarray] | None
+) -> bool:
+    """Whether some triangle of ``ts`` meets some triangle of ``tg`` (inside ``box``)."""
     lo_s, hi_s = ts.min(axis=1), ts.max(axis=1)
     lo_g, hi_g = tg.min(axis=1), tg.max(axis=1)
     if box is not None:  # visible points also lie in the box
@@ -729,8 +747,8 @@ def min_turns_2d(problem: Problem, bins: int = 720) -> int:
     for k0 in range(0, len(ii), 200_000):
         sl = slice(k0, k0 + 200_000)
         if np.any(_triangles_intersect(ts[ii[sl]], tg[jj[sl]])):
-            return 1
-    return 2
+            return True
+    return False
 
 
 # ============================================================================ 3D

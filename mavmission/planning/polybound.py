@@ -31,11 +31,17 @@ from typing import Any
 import numpy as np
 
 from mavmission.planning.neighbours import dilate8, grid_component
-from mavmission.planning.polyworld import LB_FLOOR, LB_SHRINK, CellIndex, PolyWorld
+from mavmission.planning.polyworld import (
+    LB_FLOOR,
+    LB_SHRINK,
+    CellIndex,
+    PolyWorld,
+    _capsule_intervals,
+)
 
 Vec = np.ndarray[Any, Any]
 
-__all__ = ["PolyBound", "poly_enclosure", "poly_length_bound"]
+__all__ = ["PolyBound", "poly_enclosure", "poly_length_bound", "poly_min_turns"]
 
 TWO_PI = 2.0 * math.pi
 #: Obstacles within this distance (metres) of a relaxed path join the active set with it.
@@ -47,6 +53,8 @@ ENCLOSURE_HALF = 32.0
 ENCLOSURE_FRACTION = 0.1
 
 
+#: Direction bins of the two-turn proof (see :func:`poly_min_turns`).
+TURN_BINS = 720
 #: When the search leaves a disc whose legs are not checked yet, it checks those of up to
 #: this many discs at once: the one it leaves and those near the top of its heap
 #: (the first ``PREFETCH_SCAN`` entries).
@@ -255,8 +263,11 @@ class _Tangents:
         out = o * (pd - pa)
         return np.asarray(np.where(out >= -1e-12, np.maximum(out, 0.0), np.inf))
 
-    def solve(self, deadline: float, work_cap: int) -> tuple[float, list[Vec], list[int]] | None:
-        """A* from start to goal; (length, polyline, contact discs) or None if cut off."""
+    def solve(self, deadline: float, work_cap: int) -> tuple[float, list[Vec], list[int]]:
+        """A* from start to goal: (length, polyline, contact discs); (inf, [], []) when the
+        goal cannot be reached. Stopped by the work cap or the deadline: (the least f still
+        open, [], []), which bounds the shortest length from below (the heuristic is a
+        straight-line distance, so no path is shorter than the f of its open prefix)."""
         _start, goal = self.start, self.goal
         heap: list[tuple[float, float, int]] = []
         nodes: list[
@@ -294,7 +305,7 @@ class _Tangents:
         expand(0.0, root, np.zeros(len(root[0])), 0.0, -1)
         while heap:
             if time.monotonic() > deadline or self.work > work_cap:
-                return None
+                return heap[0][0], [], []
             _, g, idx = heapq.heappop(heap)
             j, o, th, _, _, _ = nodes[idx]
             key = (j, o, round(th * 1e9)) if j >= 0 else (-1, 0, 0)
@@ -362,11 +373,13 @@ def poly_length_bound(
     while True:
         rounds += 1
         graph.add(active)
-        got = graph.solve(deadline, work)
-        if got is None:
+        length, pts, contacts = graph.solve(deadline, work)
+        if math.isfinite(length) and not pts:
+            # Stopped inside a round: its open frontier bounds it, and it is at least as long
+            # as the last round's shortest path.
+            best.length = max(best.length, length)
             best.rounds = rounds
             return best
-        length, pts, contacts = got
         if not math.isfinite(length):
             return PolyBound(math.inf, False, True, [], [], int(active.sum()), rounds)
         best = PolyBound(
@@ -382,6 +395,86 @@ def poly_length_bound(
         active = active.copy()
         active[world.group[blocked]] = True
         active[world.group[near]] = True
+
+
+def poly_min_turns(world: PolyWorld, start: Vec, goal: Vec, bins: int = TURN_BINS) -> int:
+    """Proven fewest turns of any valid path: 0 (the straight line is free), 1, or 2 (no
+    point sees both the start and the goal).
+
+    What a point sees is bounded per direction bin by the nearest capsule that blocks the
+    whole bin: a capsule is convex, so the directions in which it is met within a distance
+    form one interval, and its hit distance over a bin is largest at a bin edge. (A path
+    from the start enters a polygon only across an edge capsule, see
+    :mod:`mavmission.planning.polyworld`.) The seen sets are covered by triangles; if no
+    triangle of the start's meets one of the goal's, a path needs two turns."""
+    from mavmission.planning.lowerbound import reach_triangles, triangles_meet
+
+    if world.segment_free(start, goal):
+        return 0
+    lo, hi = world.box if world.box is not None else (world.search_lo, world.search_hi)
+    tris = []
+    for q in (start, goal):
+        corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+        reach = np.full(bins, float(np.max(np.hypot(*(corners - q).T))))
+        _block_bins(world, q, reach)
+        tris.append(reach_triangles(q, reach))
+    return 1 if triangles_meet(tris[0], tris[1], (lo, hi)) else 2
+
+
+def _block_bins(world: PolyWorld, q: Vec, reach: Vec) -> None:
+    """Lower ``reach`` (per direction bin around ``q``) to the farthest hit of each capsule
+    over every bin it blocks whole."""
+    k = len(reach)
+    step = TWO_PI / k
+    rho = world.rho_lb
+    if not world.n:
+        return
+    # Each capsule's angular interval from q: the hull of its end discs' intervals.
+    los, his = [], []
+    theta0 = np.arctan2(world.a[:, 1] - q[1], world.a[:, 0] - q[0])
+    outside = np.ones(world.n, bool)
+    for end in (world.a, world.b):
+        rel = end - q
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        outside &= d > rho
+        th = np.arctan2(rel[:, 1], rel[:, 0])
+        half = np.arcsin(np.clip(rho / np.maximum(d, 1e-300), 0.0, 1.0))
+        mid = np.mod(th - theta0 + math.pi, TWO_PI) - math.pi
+        los.append(mid - half)
+        his.append(mid + half)
+    lo_rel = np.minimum(los[0], los[1])
+    hi_rel = np.maximum(his[0], his[1])
+    # q must be outside the capsule (not only its end discs) and see less than a half turn.
+    seg = world.b - world.a
+    t = np.clip(((q - world.a) * seg).sum(axis=1) / np.maximum(world.length**2, 1e-300), 0, 1)
+    dist = np.hypot(*(q - (world.a + t[:, None] * seg)).T)
+    keep = outside & (dist > rho) & (hi_rel - lo_rel < math.pi)
+    theta0, lo_rel, hi_rel = theta0[keep], lo_rel[keep], hi_rel[keep]
+    ids = np.nonzero(keep)[0]
+    i0 = np.ceil((theta0 + lo_rel) / step).astype(np.int64)
+    i1 = np.floor((theta0 + hi_rel) / step).astype(np.int64) - 1  # last bin covered whole
+    cnt = np.maximum(0, i1 - i0 + 1)
+    total = int(cnt.sum())
+    if not total:
+        return
+    cap = np.repeat(ids, cnt)
+    b = np.repeat(i0, cnt) + np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    worst = np.zeros(total)
+    for edge in (b, b + 1):
+        ang = edge * step
+        u = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        t_lo, t_hi = _capsule_intervals(
+            np.broadcast_to(q, (total, 2)),
+            u,
+            world.a[cap],
+            world.e[cap],
+            world.length[cap],
+            rho[cap],
+        )
+        # Every edge ray of a covered bin meets the capsule; where rounding says it does
+        # not, the bin is not bounded by it.
+        worst = np.maximum(worst, np.where(t_lo <= t_hi, t_lo, np.inf))
+    np.minimum.at(reach, np.mod(b, k), worst)
 
 
 def poly_enclosure(

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from mavmission.planning.lanes import LineSet, best_lines, lane_search, prune_lines
-from mavmission.planning.polybound import poly_enclosure, poly_length_bound
+from mavmission.planning.polybound import poly_enclosure, poly_length_bound, poly_min_turns
 from mavmission.planning.polyworld import PolyWorld
 from mavmission.planning.problem import PlanResult, PlanStatus, Problem
 
@@ -112,13 +112,17 @@ def plan_polygons(problem: Problem, deadline: float, done: Done) -> PlanResult:
             f"the {lb.groups} obstacles near the straight line leave no way from start to goal",
             certificate="relaxation",
         )
-    lower = lb.length + tc
+    # Every path turns at least once (the straight line is blocked), twice where no point
+    # sees both ends.
+    min_turns = max(1, poly_min_turns(world, start, goal))
+    lower = lb.length + tc * min_turns
     guide = [np.asarray(q, float) for q in lb.points]
     stats: dict[str, Any] = {
         "length_bound": lb.length,
         "length_bound_exact": lb.exact,
         "relaxation_groups": lb.groups,
         "bound_rounds": lb.rounds,
+        "min_turns": min_turns,
     }
     best: list[Vec] | None = None
     best_cost = math.inf
