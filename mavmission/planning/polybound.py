@@ -53,6 +53,8 @@ ENCLOSURE_HALF = 32.0
 ENCLOSURE_FRACTION = 0.1
 
 
+#: The even-odd test of the no-path certificate takes cells x edges in blocks of this many.
+EVEN_ODD_ROWS = 1 << 20
 #: Direction bins of the two-turn proof (see :func:`poly_min_turns`).
 TURN_BINS = 720
 #: When the search leaves a disc whose legs are not checked yet, it checks those of up to
@@ -537,23 +539,25 @@ def _blocked_cells(world: PolyWorld, lo: Vec, cs: float, shape: Vec) -> Vec:
     cmin = np.minimum(world.a, world.b) - world.rho_lb[:, None]
     cmax = np.maximum(world.a, world.b) + world.rho_lb[:, None]
     near = np.nonzero(np.all(cmax >= lo, axis=1) & np.all(cmin <= hi, axis=1))[0]
-    for k in near:
-        rr = float(world.rho_lb[k]) - hd
-        if rr <= 0:
-            continue
-        i0 = np.clip(np.floor((cmin[k] - lo) / cs).astype(int), 0, [nx - 1, ny - 1])
-        i1 = np.clip(np.floor((cmax[k] - lo) / cs).astype(int), 0, [nx - 1, ny - 1])
-        gx, gy = np.meshgrid(
-            np.arange(i0[0], i1[0] + 1), np.arange(i0[1], i1[1] + 1), indexing="ij"
-        )
-        pts = np.stack([lo[0] + (gx.ravel() + 0.5) * cs, lo[1] + (gy.ravel() + 0.5) * cs], axis=1)
-        a, b = world.a[k], world.b[k]
-        d = b - a
-        dd = float(d @ d)
-        t = np.clip((pts - a) @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(pts))
-        dist = np.hypot(*(pts - (a + t[:, None] * d)).T)
-        inside = dist < rr
-        owner[gx.ravel()[inside], gy.ravel()[inside]] = int(world.group[k])
+    near_cap = near[world.rho_lb[near] - hd > 0]
+    if len(near_cap):
+        i0 = np.clip(np.floor((cmin[near_cap] - lo) / cs).astype(int), 0, [nx - 1, ny - 1])
+        i1 = np.clip(np.floor((cmax[near_cap] - lo) / cs).astype(int), 0, [nx - 1, ny - 1])
+        wx = i1[:, 0] - i0[:, 0] + 1
+        wy = i1[:, 1] - i0[:, 1] + 1
+        cnt = wx * wy
+        row = np.repeat(np.arange(len(near_cap)), cnt)
+        off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        gx = i0[row, 0] + off // wy[row]
+        gy = i0[row, 1] + off % wy[row]
+        pts = np.stack([lo[0] + (gx + 0.5) * cs, lo[1] + (gy + 0.5) * cs], axis=1)
+        k = near_cap[row]
+        inside = _point_seg_rows(pts, world.a[k], world.b[k]) < world.rho_lb[k] - hd
+        # Where capsules overlap, the last one names the cell.
+        last = np.full(nx * ny, -1)
+        np.maximum.at(last, (gx * ny + gy)[inside], k[inside])
+        hit = last >= 0
+        owner.ravel()[hit] = world.group[last[hit]]
     # Polygon interiors (and the outside of the workspace ring): even-odd on cell centres
     # farther than half a cell diagonal from the boundary.
     for g in np.unique(world.group[near]):
@@ -579,19 +583,39 @@ def _blocked_cells(world: PolyWorld, lo: Vec, cs: float, shape: Vec) -> Vec:
         a, b = world.a[caps], world.b[caps]
         par = np.zeros(len(pts), bool)
         dmin = np.full(len(pts), np.inf)
-        for e in range(len(caps)):
-            y1, y2 = a[e, 1], b[e, 1]
-            straddle = (y1 > pts[:, 1]) != (y2 > pts[:, 1])
+        # Edges in blocks, every cell centre against every edge of a block at once.
+        for e0 in range(0, len(caps), max(1, EVEN_ODD_ROWS // max(1, len(pts)))):
+            ea = a[e0 : e0 + max(1, EVEN_ODD_ROWS // max(1, len(pts)))]
+            eb = b[e0 : e0 + len(ea)]
+            px, py = pts[:, 0:1], pts[:, 1:2]
+            y1, y2 = ea[None, :, 1], eb[None, :, 1]
+            straddle = (y1 > py) != (y2 > py)
             with np.errstate(divide="ignore", invalid="ignore"):
-                xc = a[e, 0] + (pts[:, 1] - y1) / (y2 - y1) * (b[e, 0] - a[e, 0])
-            par ^= straddle & (pts[:, 0] < xc)
-            d = b[e] - a[e]
-            dd = float(d @ d)
-            t = np.clip((pts - a[e]) @ d / dd, 0.0, 1.0) if dd > 0 else np.zeros(len(pts))
-            dmin = np.minimum(dmin, np.hypot(*(pts - (a[e] + t[:, None] * d)).T))
+                xc = ea[None, :, 0] + (py - y1) / (y2 - y1) * (eb[None, :, 0] - ea[None, :, 0])
+            par ^= np.logical_xor.reduce(straddle & (px < xc), axis=1)
+            d = eb - ea
+            dd = (d * d).sum(axis=1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (
+                    (px - ea[None, :, 0]) * d[None, :, 0] + (py - ea[None, :, 1]) * d[None, :, 1]
+                ) / dd
+            t = np.clip(np.where(dd > 0, t, 0.0), 0.0, 1.0)
+            cx = ea[None, :, 0] + t * d[None, :, 0]
+            cy = ea[None, :, 1] + t * d[None, :, 1]
+            dmin = np.minimum(dmin, np.hypot(px - cx, py - cy).min(axis=1))
         inside = (~par if outside_ring else par) & (dmin > hd + 1e-9)
         owner[gx.ravel()[inside], gy.ravel()[inside]] = int(g)
     return owner
+
+
+def _point_seg_rows(x: Vec, a: Vec, b: Vec) -> Vec:
+    """Per row: distance from point x to segment a-b."""
+    d = b - a
+    dd = (d * d).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dd > 0, ((x - a) * d).sum(axis=1) / dd, 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    return np.asarray(np.hypot(*(x - (a + t[:, None] * d)).T))
 
 
 def _is_ring(world: PolyWorld, caps: Vec) -> bool:

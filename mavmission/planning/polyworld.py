@@ -489,9 +489,7 @@ class PolyWorld:
             gx, gy = np.meshgrid(np.arange(c0[0], c1[0] + 1), np.arange(c0[1], c1[1] + 1))
             cid = (gx * self.ny + gy).ravel()
             it = np.unique(
-                np.concatenate(
-                    [self.cell_items[self.cell_start[c] : self.cell_start[c + 1]] for c in cid]
-                )
+                self.cell_items[_ranges(self.cell_start[cid], self.cell_start[cid + 1])]
             )
             if not len(it):
                 continue
