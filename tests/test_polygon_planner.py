@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from mavmission.planning import polyworld
 from mavmission.planning.dispatch import plan
-from mavmission.planning.polybound import poly_min_turns
+from mavmission.planning.polybound import poly_length_bound, poly_min_turns
 from mavmission.planning.polyworld import PolyWorld, _capsule_intervals
 from mavmission.planning.problem import PlanStatus, Problem
 from mavmission.world.mapfile import parse_map
@@ -40,6 +40,32 @@ def test_the_bound_is_the_exact_shortest_path_around_rounded_corners() -> None:
     assert result.lower_bound == pytest.approx(exact + 10.0, abs=1e-6)
     assert result.cost >= result.lower_bound
     assert result.cost < exact + 10.0 + 0.01  # one corner just above the rounded top
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.floats(0.0, 2 * math.pi), st.floats(1.0, 20.0))
+def test_the_bound_is_exact_along_an_edge_at_any_rotation(theta: float, h: float) -> None:
+    # The shortest path runs along the block's top edge, a leg that leaves and arrives on
+    # the edges of the corner discs' normal cones: rounding must never drop it (the bound
+    # would then be longer than the shortest path).
+    c, s = math.cos(theta), math.sin(theta)
+
+    def rot(x: float, y: float) -> list[float]:
+        return [round(c * x - s * y, 12), round(s * x + c * y, 12)]
+
+    ring = [rot(-h, -1), rot(h, -1), rot(h, 1), rot(-h, 1)]
+    prob = problem(
+        f"obstacles:\n  - {{polygon: {ring}}}\n", str(rot(-h - 9, 1.4)), str(rot(h + 9, 1.4))
+    )
+    world = PolyWorld(prob)
+    lb = poly_length_bound(
+        world, np.asarray(prob.start), np.asarray(prob.goal), time.monotonic() + 30
+    )
+    d = math.hypot(9.0, 0.4)
+    beta = math.atan2(-0.4, 9.0) + math.asin(0.5 / d)
+    exact = 2 * (math.sqrt(d * d - 0.25) + 0.5 * beta) + 2.0 * h
+    assert lb.exact
+    assert lb.length == pytest.approx(exact, abs=1e-6)
 
 
 def test_paths_are_valid_around_concave_walls_circles_and_corridors() -> None:

@@ -55,6 +55,8 @@ ENCLOSURE_FRACTION = 0.1
 
 #: The even-odd test of the no-path certificate takes cells x edges in blocks of this many.
 EVEN_ODD_ROWS = 1 << 20
+#: Angles within this much (radians) of a normal cone count as inside it.
+CONE_TOL = 1e-9
 #: Direction bins of the two-turn proof (see :func:`poly_min_turns`).
 TURN_BINS = 720
 #: When the search leaves a disc whose legs are not checked yet, it checks those of up to
@@ -127,8 +129,16 @@ class _Tangents:
         self.batches.append((lo, len(self.discs), self.w.subgrid(new[self.w.group])))
 
     def in_cone(self, j: Vec, th: Vec) -> Vec:
+        """Whether angle ``th`` lies in disc j's normal cone, a hair wider at both ends. A
+        leg along a polygon edge leaves and arrives on cone edges, and rounding puts it just
+        inside or just outside: an extra leg can only lower the bound, a lost one could
+        raise it above the shortest path."""
         rel = np.mod(th - self.phi[j], TWO_PI)
-        return np.asarray((self.span[j] >= TWO_PI - 1e-12) | (rel <= self.span[j] + 1e-9))
+        return np.asarray(
+            (self.span[j] >= TWO_PI - 1e-12)
+            | (rel <= self.span[j] + CONE_TOL)
+            | (rel >= TWO_PI - CONE_TOL)
+        )
 
     def _free(self, p: Vec, q: Vec, index: CellIndex | None = None) -> Vec:
         d = q - p
@@ -176,19 +186,24 @@ class _Tangents:
             x[ok] for x in (row, col, ci, ri, oi, delta, dist, k)
         )
         gamma = np.arctan2(delta[:, 1], delta[:, 0]) - np.arcsin(k / dist)
-        n = np.stack([-np.sin(gamma), np.cos(gamma)], axis=1)
-        pi_ = ci - (oi * ri)[:, None] * n
-        pj = cj[col] - (oj[col] * rj[col])[:, None] * n
-        th_i = np.where(ri > 0, np.arctan2(-oi * n[:, 1], -oi * n[:, 0]), 0.0)
-        th_j = np.arctan2(-(oj[col, None] * n)[:, 1], -(oj[col, None] * n)[:, 0])
-        good = np.ones(len(n), bool)
+        # The tangent points' angles on their discs: the normal of a line heading gamma is
+        # n = (-sin, cos); a disc turning o touches it at -o n, at angle gamma - o pi/2.
+        # The cones are tested before the points are built.
+        th_i = np.where(ri > 0, _wrap(gamma - oi * (0.5 * math.pi)), 0.0)
+        th_j = _wrap(gamma - oj[col] * (0.5 * math.pi))
+        good = np.ones(len(gamma), bool)
         from_disc = ki[row] >= 0
         good[from_disc] &= self.in_cone(ki[row][from_disc], th_i[from_disc])
         disc_t = tj[col] >= 0
         good[disc_t] &= self.in_cone(tj[col][disc_t], th_j[disc_t])
         sel = np.nonzero(good)[0]
+        g = gamma[sel]
+        n = np.stack([-np.sin(g), np.cos(g)], axis=1)
+        pi_ = ci[sel] - (oi[sel] * ri[sel])[:, None] * n
+        cs = col[sel]
+        pj = cj[cs] - (oj[cs] * rj[cs])[:, None] * n
         length = np.sqrt(np.maximum(dist[sel] ** 2 - k[sel] ** 2, 0.0))
-        cols = (th_i[sel], tj[col[sel]], oj[col[sel]], th_j[sel], length, pi_[sel], pj[sel])
+        cols = (th_i[sel], tj[cs], oj[cs], th_j[sel], length, pi_, pj)
         ends = np.searchsorted(row[sel], np.arange(len(keys) + 1))
         return [tuple(x[ends[q] : ends[q + 1]] for x in cols) for q in range(len(keys))]
 
@@ -352,6 +367,11 @@ class _Tangents:
             contacts.append(int(self.discs[j]))
         pts.append(self.goal.copy())
         return pts, contacts
+
+
+def _wrap(angle: Vec) -> Vec:
+    """Angles in [-pi, pi)."""
+    return np.asarray(np.mod(angle + math.pi, TWO_PI) - math.pi)
 
 
 def _cone_pos(rel: Vec | float, span: float) -> Vec:

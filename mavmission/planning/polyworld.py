@@ -488,9 +488,7 @@ class PolyWorld:
                 continue
             gx, gy = np.meshgrid(np.arange(c0[0], c1[0] + 1), np.arange(c0[1], c1[1] + 1))
             cid = (gx * self.ny + gy).ravel()
-            it = np.unique(
-                self.cell_items[_ranges(self.cell_start[cid], self.cell_start[cid + 1])]
-            )
+            it = np.unique(self.cell_items[_ranges(self.cell_start[cid], self.cell_start[cid + 1])])
             if not len(it):
                 continue
             if ln[k] > 0:
