@@ -383,7 +383,11 @@ def _cone_pos(rel: Vec | float, span: float) -> Vec:
 def poly_length_bound(
     world: PolyWorld, start: Vec, goal: Vec, deadline: float, work: int = 150_000
 ) -> PolyBound:
-    """Shortest-path length among the rounded obstacles (lazy; a lower bound at any stop)."""
+    """Shortest-path length among the rounded obstacles (lazy; a lower bound at any stop).
+
+    ``work`` (legs checked) decides whether another round starts; a round that has started
+    may use up to twice that before it is cut, so that the answer (and the guide the
+    planner takes from it) does not hinge on a round that just misses the cap."""
     active = np.zeros(world.groups, bool)
     hit = world.hits(start[None, :], goal[None, :], world.rho_lb + NEIGHBOURS)
     active[world.group[hit]] = True
@@ -393,9 +397,12 @@ def poly_length_bound(
     rounds = 0
     graph = _Tangents(world, start, goal, active)
     while True:
+        if rounds and graph.work > work:
+            best.rounds = rounds
+            return best
         rounds += 1
         graph.add(active)
-        length, pts, contacts = graph.solve(deadline, work)
+        length, pts, contacts = graph.solve(deadline, 2 * work)
         if math.isfinite(length) and not pts:
             # Stopped inside a round: its open frontier bounds it, and it is at least as long
             # as the last round's shortest path.
