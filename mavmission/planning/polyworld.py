@@ -96,13 +96,22 @@ class PolyWorld:
             dgrp.append(np.array([g]))
             labels.append(problem.label(k))
             g += 1
-        for k, poly in enumerate(problem.polygons):
-            v = np.asarray(poly, float).reshape(-1, 2)
-            self._ring(v, r, g, pa, pb, prad, pgrp, dc, drad, dphi, dspan, dgrp, outside=True)
-            labels.append(
-                problem.polygon_labels[k] if k < len(problem.polygon_labels) else f"polygon {k}"
-            )
-            g += 1
+        if len(problem.polygons):
+            # All polygons in one pass: their vertices back to back, group g + k each.
+            rings = [np.asarray(poly, float).reshape(-1, 2) for poly in problem.polygons]
+            sizes = np.array([len(v) for v in rings])
+            v = np.concatenate(rings)
+            first = np.repeat(np.cumsum(sizes) - sizes, sizes)
+            pos = np.arange(len(v)) - first
+            nxt = first + (pos + 1) % np.repeat(sizes, sizes)
+            prv = first + (pos - 1) % np.repeat(sizes, sizes)
+            grp = g + np.repeat(np.arange(len(rings)), sizes)
+            self._ring(v, r, grp, pa, pb, prad, pgrp, dc, drad, dphi, dspan, dgrp, True, nxt, prv)
+            for k in range(len(rings)):
+                labels.append(
+                    problem.polygon_labels[k] if k < len(problem.polygon_labels) else f"polygon {k}"
+                )
+            g += len(rings)
         for k, line in enumerate(problem.corridors):
             v = np.asarray(line, float).reshape(-1, 2)
             w = float(problem.corridor_widths[k])
@@ -124,7 +133,24 @@ class PolyWorld:
         self.ring_group = -1
         if problem.workspace is not None:
             v = np.asarray(problem.workspace, float).reshape(-1, 2)
-            self._ring(v, r, g, pa, pb, prad, pgrp, dc, drad, dphi, dspan, dgrp, outside=False)
+            idx = np.arange(len(v))
+            self._ring(
+                v,
+                r,
+                np.full(len(v), g),
+                pa,
+                pb,
+                prad,
+                pgrp,
+                dc,
+                drad,
+                dphi,
+                dspan,
+                dgrp,
+                False,
+                np.roll(idx, -1),
+                np.roll(idx, 1),
+            )
             labels.append("the workspace boundary (bounds.polygon)")
             self.ring_group = g
             g += 1
@@ -184,7 +210,7 @@ class PolyWorld:
     def _ring(
         v: Vec,
         r: float,
-        g: int,
+        g: Vec,
         pa: list[Vec],
         pb: list[Vec],
         prad: list[Vec],
@@ -195,15 +221,19 @@ class PolyWorld:
         dspan: list[Vec],
         dgrp: list[Vec],
         outside: bool,
+        i_next: Vec,
+        i_prev: Vec,
     ) -> None:
-        """Capsules for a closed CCW ring's edges; discs at the corners the free space wraps
-        (convex vertices of a polygon obstacle, reflex vertices of the workspace ring)."""
-        nxt = np.roll(v, -1, axis=0)
-        prv = np.roll(v, 1, axis=0)
+        """Capsules for closed CCW rings' edges (vertices ``v`` back to back, ring of each
+        vertex ``g``, its neighbours ``i_next`` and ``i_prev``); discs at the corners the free
+        space wraps (convex vertices of a polygon obstacle, reflex vertices of the workspace
+        ring)."""
+        nxt = v[i_next]
+        prv = v[i_prev]
         pa.append(v)
         pb.append(nxt)
         prad.append(np.full(len(v), r))
-        pgrp.append(np.full(len(v), g))
+        pgrp.append(g)
         e_in = v - prv
         e_out = nxt - v
         cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
@@ -224,7 +254,7 @@ class PolyWorld:
         drad.append(np.full(len(k), r))
         dphi.append(start[k])
         dspan.append(span[k])
-        dgrp.append(np.full(len(k), g))
+        dgrp.append(g[k])
 
     # ------------------------------------------------------------------ grid
 
