@@ -199,6 +199,20 @@ def test_zero_inflation_goes_around_a_polygon_touching_it() -> None:
     assert result.stats["length_bound"] == pytest.approx(exact, abs=1e-6)
 
 
+SEEDS = st.integers(0, 2**32 - 1)
+
+
+def rock_shapes(largest: float = 9.0) -> st.SearchStrategy[list[tuple[float, float, float, int]]]:
+    """Up to 25 regular polygons (centre, size, sides) around the origin."""
+    return st.lists(
+        st.tuples(
+            st.floats(-40, 40), st.floats(-40, 40), st.floats(0.2, largest), st.integers(3, 7)
+        ),
+        min_size=1,
+        max_size=25,
+    )
+
+
 def _rocks(shapes: list[tuple[float, float, float, int]]) -> Problem:
     lines = []
     for x, y, size, sides in shapes:
@@ -215,12 +229,8 @@ def _rocks(shapes: list[tuple[float, float, float, int]]) -> Problem:
 
 @settings(max_examples=60, deadline=None)
 @given(
-    st.lists(
-        st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(0.2, 9.0), st.integers(3, 7)),
-        min_size=1,
-        max_size=25,
-    ),
-    st.integers(0, 2**32 - 1),
+    rock_shapes(),
+    SEEDS,
 )
 def test_the_ray_walk_finds_the_first_capsule_a_brute_force_finds(
     shapes: list[tuple[float, float, float, int]], seed: int
@@ -265,12 +275,8 @@ def test_the_ray_walk_finds_the_first_capsule_a_brute_force_finds(
 
 @settings(max_examples=60, deadline=None)
 @given(
-    st.lists(
-        st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(0.2, 9.0), st.integers(3, 7)),
-        min_size=1,
-        max_size=25,
-    ),
-    st.integers(0, 2**32 - 1),
+    rock_shapes(),
+    SEEDS,
     st.floats(0.01, 20.0),
 )
 def test_the_local_check_of_a_vertex_move_agrees_with_the_full_check(
@@ -285,9 +291,8 @@ def test_the_local_check_of_a_vertex_move_agrees_with_the_full_check(
 
     def within(c: np.ndarray, r: float, n: int) -> np.ndarray:
         ang = rng.uniform(0, 2 * math.pi, n)
-        return c + (r * np.sqrt(rng.uniform(0, 1, n)))[:, None] * np.stack(
-            [np.cos(ang), np.sin(ang)], axis=1
-        )
+        radius = r * np.sqrt(rng.uniform(0, 1, n))
+        return np.asarray(c + radius[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1))
 
     a = within(legs[0], 2 * step, 40)
     w = within(legs[1], 3 * step, 40)
@@ -299,12 +304,8 @@ def test_the_local_check_of_a_vertex_move_agrees_with_the_full_check(
 
 @settings(max_examples=40, deadline=None)
 @given(
-    st.lists(
-        st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(0.2, 20.0), st.integers(3, 7)),
-        min_size=1,
-        max_size=25,
-    ),
-    st.integers(0, 2**32 - 1),
+    rock_shapes(20.0),
+    SEEDS,
 )
 def test_two_turns_are_proved_only_where_no_point_sees_both_ends(
     shapes: list[tuple[float, float, float, int]], seed: int
