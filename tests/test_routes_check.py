@@ -8,7 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from mavmission.cli import commands as cli
@@ -313,6 +313,9 @@ def test_polygons_from_a_geojson_file_without_a_map(tmp_path: Path) -> None:
     st.lists(st.tuples(st.floats(-200, 200), st.floats(-200, 200)), min_size=2, max_size=2),
     st.floats(0, 5),
 )
+# Segments of subnormal length once overflowed in check_path (found by hypothesis).
+@example([(0.0, 0.0, 2.0, 4.0)], [(0.0, 0.0), (0.0, 2.2250738585072014e-308)], 0.0)
+@example([(0.0, 0.0, 2.0, 2.0)], [(0.0, 2.2250738585072014e-308), (4.0, 0.0)], 0.0)
 def test_property_pruned_leg_checks_match_every_polygon_checked(
     boxes: list[tuple[float, float, float, float]],
     segment: list[tuple[float, float]],

@@ -371,7 +371,9 @@ class _Edges:
         e = q - p
         den = d[0] * e[:, 1] - d[1] * e[:, 0]
         w = p - a
-        with np.errstate(divide="ignore", invalid="ignore"):
+        # A segment of subnormal length makes den subnormal and t, u overflow to inf: no
+        # crossing there, which the range test below says.
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             t = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
             u = (w[:, 0] * d[1] - w[:, 1] * d[0]) / den
         ok = (np.abs(den) > 0) & (t >= 0) & (t <= 1) & (u >= -1e-12) & (u <= 1 + 1e-12)
