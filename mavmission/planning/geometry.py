@@ -338,7 +338,7 @@ class _Edges:
         """Per ring: whether ``x`` is inside (even-odd; a point on an edge may go either way)."""
         y1, y2 = self.p[:, 1], self.q[:, 1]
         straddle = (y1 > x[1]) != (y2 > x[1])
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             xc = self.p[:, 0] + (x[1] - y1) / (y2 - y1) * (self.q[:, 0] - self.p[:, 0])
         hit = straddle & (x[0] < xc)
         return np.asarray(np.bincount(self.owner[hit], minlength=self.count) % 2 == 1)
@@ -411,7 +411,7 @@ def _point_segment_distances(x: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.
     """Distance from one point to each segment p[i]-q[i]."""
     d = q - p
     dd = (d**2).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = np.where(dd > 0, ((x - p) * d).sum(axis=1) / dd, 0.0)
     t = np.clip(t, 0.0, 1.0)
     c = p + t[:, None] * d
@@ -495,7 +495,7 @@ class Arc:
         d = q - p
         dd = (d * d).sum(axis=1)
         w = p - self.center
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             tf = np.where(dd > 0, -(w * d).sum(axis=1) / dd, -1.0)
         foot = w + np.clip(tf, 0.0, 1.0)[:, None] * d
         _, _, on = self._angles(foot)
@@ -509,7 +509,7 @@ class Arc:
         ok = (disc >= 0) & (dd > 0)
         root = np.sqrt(np.where(ok, disc, 0.0))
         for sign in (-1.0, 1.0):
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 t = np.where(ok, (-bq + sign * root) / np.where(dd > 0, dd, 1.0), -1.0)
             hit = ok & (t >= 0) & (t <= 1)
             _, _, on_t = self._angles(w + np.clip(t, 0.0, 1.0)[:, None] * d)

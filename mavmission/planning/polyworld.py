@@ -167,7 +167,7 @@ class PolyWorld:
         self.group = cat(pgrp, (0,), int)
         seg = self.b - self.a
         self.length = np.hypot(seg[:, 0], seg[:, 1])
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             self.e = np.where(
                 self.length[:, None] > 0, seg / self.length[:, None], np.array([1.0, 0.0])
             )
@@ -340,7 +340,7 @@ class PolyWorld:
             # rays starting out there are not used by the planners.
             best[~inside] = 0.0
         step = np.where(u > 0, 1, np.where(u < 0, -1, 0))
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             tdelta = np.where(step != 0, cs / np.abs(u), np.inf)
             bound = glo + (cell + (step > 0)) * cs
             tnext = np.where(step != 0, (bound - p) / u, np.inf)
@@ -597,7 +597,7 @@ class PolyWorld:
         b = np.asarray(b, float).reshape(-1, 2)
         d = b - a
         ln = np.hypot(d[:, 0], d[:, 1])
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             u = np.where(ln[:, None] > 0, d / ln[:, None], np.array([1.0, 0.0]))
         ok = self.in_box_many(a) & self.in_box_many(b)
         if not self.n or not len(a):
@@ -724,7 +724,7 @@ def _capsule_intervals(p: Vec, u: Vec, a: Vec, e: Vec, ln: Vec, rho: Vec) -> tup
 def _point_seg_distance(x: Vec, a: Vec, b: Vec) -> Vec:
     d = b - a
     dd = (d**2).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = np.where(dd > 0, ((x - a) * d).sum(axis=1) / dd, 0.0)
     t = np.clip(t, 0.0, 1.0)
     c = a + t[:, None] * d
@@ -734,7 +734,7 @@ def _point_seg_distance(x: Vec, a: Vec, b: Vec) -> Vec:
 def _point_seg_distance_rows(x: Vec, a: Vec, b: Vec) -> Vec:
     d = b - a
     dd = (d**2).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = np.where(dd > 0, ((x - a) * d).sum(axis=1) / dd, 0.0)
     t = np.clip(t, 0.0, 1.0)
     c = a + t[:, None] * d
