@@ -67,7 +67,7 @@ def _tangent_lines(obs: Obstacles, ids: Vec, start: Vec, goal: Vec) -> tuple[Vec
         u = rel / np.maximum(d, 1e-300)[:, None]
         perp = np.stack([-u[:, 1], u[:, 0]], axis=1)
         for sg in (1.0, -1.0):
-            with np.errstate(invalid="ignore", divide="ignore"):
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
                 rr = (r[i] - sg * r[j]) / d
             ok = (d > 0) & (np.abs(rr) < 1.0)
             if sg < 0:

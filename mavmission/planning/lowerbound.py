@@ -303,7 +303,7 @@ class _TangentGraph:
             d = bb - aa
             dd = (d**2).sum(axis=1)
             rel = self.c[None, :, :] - aa[:, None, :]
-            with np.errstate(invalid="ignore", divide="ignore"):
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
                 t = np.clip((rel * d[:, None, :]).sum(axis=2) / dd[:, None], 0.0, 1.0)
             t = np.nan_to_num(t)
             diff = rel - t[:, :, None] * d[:, None, :]
@@ -451,7 +451,7 @@ def _bitangents(
     perp = np.stack([-u[:, 1], u[:, 0]], axis=1)
     p1s, p2s, js, kinds = [], [], [], []
     for kind, (sg, pm) in enumerate(((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))):
-        with np.errstate(invalid="ignore", divide="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             rr = (r1 - sg * r2) / d
         ok = (d > 0) & (np.abs(rr) <= 1.0)
         if sg < 0:

@@ -143,7 +143,7 @@ class _Tangents:
     def _free(self, p: Vec, q: Vec, index: CellIndex | None = None) -> Vec:
         d = q - p
         ln = np.hypot(d[:, 0], d[:, 1])
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             u = np.where(ln[:, None] > 0, d / ln[:, None], np.array([1.0, 0.0]))
         self.work += len(p)
         grid = self.index if index is None else index
@@ -617,12 +617,12 @@ def _blocked_cells(world: PolyWorld, lo: Vec, cs: float, shape: Vec) -> Vec:
             px, py = pts[:, 0:1], pts[:, 1:2]
             y1, y2 = ea[None, :, 1], eb[None, :, 1]
             straddle = (y1 > py) != (y2 > py)
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 xc = ea[None, :, 0] + (py - y1) / (y2 - y1) * (eb[None, :, 0] - ea[None, :, 0])
             par ^= np.logical_xor.reduce(straddle & (px < xc), axis=1)
             d = eb - ea
             dd = (d * d).sum(axis=1)
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 t = (
                     (px - ea[None, :, 0]) * d[None, :, 0] + (py - ea[None, :, 1]) * d[None, :, 1]
                 ) / dd
@@ -639,7 +639,7 @@ def _point_seg_rows(x: Vec, a: Vec, b: Vec) -> Vec:
     """Per row: distance from point x to segment a-b."""
     d = b - a
     dd = (d * d).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = np.where(dd > 0, ((x - a) * d).sum(axis=1) / dd, 0.0)
     t = np.clip(t, 0.0, 1.0)
     return np.asarray(np.hypot(*(x - (a + t[:, None] * d)).T))

@@ -238,7 +238,7 @@ class Obstacles:
         d = b - a  # (M, dim)
         dd = (d**2).sum(axis=1)
         rel = c[None, :, :] - a[:, None, :]  # (M, m, dim)
-        with np.errstate(invalid="ignore", divide="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             t = np.clip((rel * d[:, None, :]).sum(axis=2) / dd[:, None], 0.0, 1.0)
         t = np.where(dd[:, None] > 0, t, 0.0)
         dist2 = ((rel - t[:, :, None] * d[:, None, :]) ** 2).sum(axis=2)
@@ -305,7 +305,7 @@ class Obstacles:
             rt = rel_t[tgt]
             cc = rel[disc]
             r2t = (rt**2).sum(axis=1)
-            with np.errstate(invalid="ignore", divide="ignore"):
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
                 t = np.clip((cc * rt).sum(axis=1) / r2t, 0.0, 1.0)
             t = np.where(r2t > 0, t, 0.0)
             dist2 = ((cc - t[:, None] * rt) ** 2).sum(axis=1)
