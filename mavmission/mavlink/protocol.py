@@ -537,8 +537,6 @@ class UploadOp(Operation):
         self._last_resent = -1
         self._last_item_sent = -1
         self._sent_last = False
-        #: How often the last item was sent: more than once, an ERROR may answer a duplicate.
-        self._last_sends = 0
         #: An ERROR that answered the last item, pending the read-back's verdict.
         self.refusal: MissionRejected | None = None
         #: Times the upload was announced again after the vehicle went silent mid-way,
@@ -633,7 +631,6 @@ class UploadOp(Operation):
         self._last_item_sent = seq
         if seq == self.count - 1:
             self._sent_last = True
-            self._last_sends += 1
             if restart_final:
                 # Restarted on every request for the last item: the vehicle lacks it yet.
                 self._all_sent_at = self.clock()
@@ -699,7 +696,7 @@ class UploadOp(Operation):
                 frame_name=self.frame_name,
             ),
         )
-        if msg.result == ERROR and self._last_sends >= 1:
+        if msg.result == ERROR and self._sent_last:
             # ArduPilot answers an item that arrives after the upload ended with ERROR: our
             # resend of the last item, or a copy the link duplicated, after the final ACK was
             # lost (seen on SITL through a 5 % duplicating relay: ERROR, and "Flight plan

@@ -457,6 +457,13 @@ class Vehicle:
             return False
         return msg.target_component in (0, self.config.compid)
 
+    def _busy(self, partner: Partner, mtype: int, what: str) -> list[Message]:
+        """PX4's answer to ``what`` while it serves a download: ERROR, and why."""
+        return [
+            self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
+            self._text(f"WPM: IGN {what}: Busy"),
+        ]
+
     def _sending_list(self, now: float) -> bool:
         """PX4 flavour: whether a download is still being served (see ``_sending``)."""
         if self._sending is not None and now - self._sending[2] > PX4_PROTOCOL_TIMEOUT_S:
@@ -468,10 +475,7 @@ class Vehicle:
         if mtype not in (0, 1, 2):
             return [self._ack(partner, mavlink2.MAV_MISSION_UNSUPPORTED, mtype)]
         if self._sending_list(now):
-            return [
-                self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
-                self._text("WPM: IGN MISSION_COUNT: Busy"),
-            ]
+            return self._busy(partner, mtype, "MISSION_COUNT")
         boot = self.booting(now)
         if boot == "refuse":  # ArduPilot: mission storage not initialised yet
             return [
@@ -750,10 +754,7 @@ class Vehicle:
     def _on_clear_all(self, msg: Message, partner: Partner, now: float) -> list[Message]:
         mtype = msg.mission_type
         if self._sending_list(now):
-            return [
-                self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
-                self._text("WPM: IGN MISSION_CLEAR_ALL: Busy"),
-            ]
+            return self._busy(partner, mtype, "MISSION_CLEAR_ALL")
         if self._upload is not None:
             return [
                 self._ack(partner, mavlink2.MAV_MISSION_ERROR, mtype),
