@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from mavmission.planning.neighbours import ranges
 from mavmission.planning.spatial import Obstacles, box_exit_distance
 
 Vec = np.ndarray[Any, Any]
@@ -410,20 +411,11 @@ def _turns_to(m: int, a: Vec, b: Vec, roots: Vec) -> Vec:
     level = 0.0
     while len(frontier):
         level += 1.0
-        nb = dst[_ranges(starts[frontier], starts[frontier + 1])]
+        nb = dst[ranges(starts[frontier], starts[frontier + 1])]
         nb = np.unique(nb[~np.isfinite(dist[nb])])
         dist[nb] = level
         frontier = nb
     return dist
-
-
-def _ranges(starts: Vec, ends: Vec) -> Vec:
-    """Concatenation of ``arange(s, e)`` for every pair."""
-    cnt = ends - starts
-    total = int(cnt.sum())
-    if total == 0:
-        return np.zeros(0, int)
-    return np.asarray(np.repeat(starts - np.cumsum(cnt) + cnt, cnt) + np.arange(total))
 
 
 def lane_search(
@@ -498,7 +490,7 @@ def lane_search(
     level = 0
     while len(active) and level <= max_turns:
         level += 1
-        idx = _ranges(line_lo[active], line_hi[active])
+        idx = ranges(line_lo[active], line_hi[active])
         sg, ts, lb_ = seg[idx], t_sorted[idx], lab[idx]
         fwd, fa = _seg_prefix_min(sg, lb_ - ts)
         fwd = fwd + ts

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SMALL_N", "Graph", "PointIndex", "components", "dilate8", "grid_component"]
+__all__ = ["SMALL_N", "Graph", "PointIndex", "components", "dilate8", "grid_component", "ranges"]
 
 #: Up to this many points, brute force beats importing scipy.
 SMALL_N = 1500
@@ -211,3 +211,12 @@ def dilate8(mask: np.ndarray) -> np.ndarray:
         for dy in range(3):
             out |= pad[dx : dx + rows, dy : dy + cols]
     return out
+
+
+def ranges(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Concatenation of ``arange(s, e)`` for every pair (the entries of CSR rows)."""
+    cnt = ends - starts
+    total = int(cnt.sum())
+    if total == 0:
+        return np.zeros(0, int)
+    return np.asarray(np.repeat(starts - np.cumsum(cnt) + cnt, cnt) + np.arange(total))

@@ -30,13 +30,16 @@ from typing import Any
 
 import numpy as np
 
-from mavmission.planning.neighbours import dilate8, grid_component
+from mavmission.planning.neighbours import dilate8, grid_component, ranges
 from mavmission.planning.polyworld import (
     LB_FLOOR,
     LB_SHRINK,
     CellIndex,
     PolyWorld,
     _capsule_intervals,
+    _point_seg_distance,
+    _point_seg_distance_rows,
+    box_cells,
 )
 
 Vec = np.ndarray[Any, Any]
@@ -441,9 +444,9 @@ def poly_min_turns(world: PolyWorld, start: Vec, goal: Vec, bins: int = TURN_BIN
     if world.segment_free(start, goal):
         return 0
     lo, hi = world.box if world.box is not None else (world.search_lo, world.search_hi)
+    corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
     tris = []
     for q in (start, goal):
-        corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
         reach = np.full(bins, float(np.max(np.hypot(*(corners - q).T))))
         _block_bins(world, q, reach)
         tris.append(reach_triangles(q, reach))
@@ -474,9 +477,7 @@ def _block_bins(world: PolyWorld, q: Vec, reach: Vec) -> None:
     lo_rel = np.minimum(los[0], los[1])
     hi_rel = np.maximum(his[0], his[1])
     # q must be outside the capsule (not only its end discs) and see less than a half turn.
-    seg = world.b - world.a
-    t = np.clip(((q - world.a) * seg).sum(axis=1) / np.maximum(world.length**2, 1e-300), 0, 1)
-    dist = np.hypot(*(q - (world.a + t[:, None] * seg)).T)
+    dist = _point_seg_distance(q, world.a, world.b)
     keep = outside & (dist > rho) & (hi_rel - lo_rel < math.pi)
     theta0, lo_rel, hi_rel = theta0[keep], lo_rel[keep], hi_rel[keep]
     ids = np.nonzero(keep)[0]
@@ -487,7 +488,7 @@ def _block_bins(world: PolyWorld, q: Vec, reach: Vec) -> None:
     if not total:
         return
     cap = np.repeat(ids, cnt)
-    b = np.repeat(i0, cnt) + np.arange(total) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    b = ranges(i0, i0 + cnt)
     worst = np.zeros(total)
     for edge in (b, b + 1):
         ang = edge * step
@@ -570,16 +571,10 @@ def _blocked_cells(world: PolyWorld, lo: Vec, cs: float, shape: Vec) -> Vec:
     if len(near_cap):
         i0 = np.clip(np.floor((cmin[near_cap] - lo) / cs).astype(int), 0, [nx - 1, ny - 1])
         i1 = np.clip(np.floor((cmax[near_cap] - lo) / cs).astype(int), 0, [nx - 1, ny - 1])
-        wx = i1[:, 0] - i0[:, 0] + 1
-        wy = i1[:, 1] - i0[:, 1] + 1
-        cnt = wx * wy
-        row = np.repeat(np.arange(len(near_cap)), cnt)
-        off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        gx = i0[row, 0] + off // wy[row]
-        gy = i0[row, 1] + off % wy[row]
+        row, gx, gy = box_cells(i0, i1)
         pts = np.stack([lo[0] + (gx + 0.5) * cs, lo[1] + (gy + 0.5) * cs], axis=1)
         k = near_cap[row]
-        inside = _point_seg_rows(pts, world.a[k], world.b[k]) < world.rho_lb[k] - hd
+        inside = _point_seg_distance_rows(pts, world.a[k], world.b[k]) < world.rho_lb[k] - hd
         # Where capsules overlap, the last one names the cell.
         last = np.full(nx * ny, -1)
         np.maximum.at(last, (gx * ny + gy)[inside], k[inside])
@@ -611,10 +606,10 @@ def _blocked_cells(world: PolyWorld, lo: Vec, cs: float, shape: Vec) -> Vec:
         par = np.zeros(len(pts), bool)
         dmin = np.full(len(pts), np.inf)
         # Edges in blocks, every cell centre against every edge of a block at once.
-        for e0 in range(0, len(caps), max(1, EVEN_ODD_ROWS // max(1, len(pts)))):
-            ea = a[e0 : e0 + max(1, EVEN_ODD_ROWS // max(1, len(pts)))]
-            eb = b[e0 : e0 + len(ea)]
-            px, py = pts[:, 0:1], pts[:, 1:2]
+        block = max(1, EVEN_ODD_ROWS // max(1, len(pts)))
+        px, py = pts[:, 0:1], pts[:, 1:2]
+        for e0 in range(0, len(caps), block):
+            ea, eb = a[e0 : e0 + block], b[e0 : e0 + block]
             y1, y2 = ea[None, :, 1], eb[None, :, 1]
             straddle = (y1 > py) != (y2 > py)
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -633,16 +628,6 @@ def _blocked_cells(world: PolyWorld, lo: Vec, cs: float, shape: Vec) -> Vec:
         inside = (~par if outside_ring else par) & (dmin > hd + 1e-9)
         owner[gx.ravel()[inside], gy.ravel()[inside]] = int(g)
     return owner
-
-
-def _point_seg_rows(x: Vec, a: Vec, b: Vec) -> Vec:
-    """Per row: distance from point x to segment a-b."""
-    d = b - a
-    dd = (d * d).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        t = np.where(dd > 0, ((x - a) * d).sum(axis=1) / dd, 0.0)
-    t = np.clip(t, 0.0, 1.0)
-    return np.asarray(np.hypot(*(x - (a + t[:, None] * d)).T))
 
 
 def _is_ring(world: PolyWorld, caps: Vec) -> bool:

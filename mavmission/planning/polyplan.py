@@ -292,8 +292,9 @@ def _source_lines(world: PolyWorld, sources: list[_Source]) -> list[tuple[LineSe
         ).reshape(-1, FAN_BINS)
     )
     # 2. The tangent chords the fans let through, checked in one walk.
+    rj = _tangent_radius(world, world.dr)
     chords = [
-        _chords(world, s, rs, {oi: next(fans) for oi in ts}, step)
+        _chords(world, s, rs, rj, {oi: next(fans) for oi in ts}, step)
         for s, rs, ts in zip(sources, radius, turns, strict=True)
     ]
     p = np.concatenate([c[0] for c in chords])
@@ -330,11 +331,11 @@ def _source_lines(world: PolyWorld, sources: list[_Source]) -> list[tuple[LineSe
 
 
 def _chords(
-    world: PolyWorld, s: _Source, rs: float, fan: dict[int, Vec], step: float
+    world: PolyWorld, s: _Source, rs: float, rj: Vec, fan: dict[int, Vec], step: float
 ) -> tuple[Vec, Vec, Vec, Vec]:
-    """Tangent chords from source ``s`` (tangent radius ``rs``) to the discs, inside both
-    normal cones, that the source's fan lets through: (origin, direction, length, disc)."""
-    rj = _tangent_radius(world, world.dr)
+    """Tangent chords from source ``s`` (tangent radius ``rs``) to the discs (tangent radii
+    ``rj``), inside both normal cones, that the source's fan lets through: (origin,
+    direction, length, disc)."""
     delta_all = world.dc - s.centre
     dist_all = np.hypot(delta_all[:, 0], delta_all[:, 1])
     # No chord can be longer than the longest fan ray (plus slack): the rest is far away.

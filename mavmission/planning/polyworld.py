@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from mavmission.planning.neighbours import ranges
 from mavmission.planning.problem import PLANNING_MARGIN_M, Problem
 
 Vec = np.ndarray[Any, Any]
@@ -97,16 +98,9 @@ class PolyWorld:
             labels.append(problem.label(k))
             g += 1
         if len(problem.polygons):
-            # All polygons in one pass: their vertices back to back, group g + k each.
+            # All polygons in one pass, group g + k each.
             rings = [np.asarray(poly, float).reshape(-1, 2) for poly in problem.polygons]
-            sizes = np.array([len(v) for v in rings])
-            v = np.concatenate(rings)
-            first = np.repeat(np.cumsum(sizes) - sizes, sizes)
-            pos = np.arange(len(v)) - first
-            nxt = first + (pos + 1) % np.repeat(sizes, sizes)
-            prv = first + (pos - 1) % np.repeat(sizes, sizes)
-            grp = g + np.repeat(np.arange(len(rings)), sizes)
-            self._ring(v, r, grp, pa, pb, prad, pgrp, dc, drad, dphi, dspan, dgrp, True, nxt, prv)
+            self._rings(rings, r, g, pa, pb, prad, pgrp, dc, drad, dphi, dspan, dgrp, True)
             for k in range(len(rings)):
                 labels.append(
                     problem.polygon_labels[k] if k < len(problem.polygon_labels) else f"polygon {k}"
@@ -133,24 +127,7 @@ class PolyWorld:
         self.ring_group = -1
         if problem.workspace is not None:
             v = np.asarray(problem.workspace, float).reshape(-1, 2)
-            idx = np.arange(len(v))
-            self._ring(
-                v,
-                r,
-                np.full(len(v), g),
-                pa,
-                pb,
-                prad,
-                pgrp,
-                dc,
-                drad,
-                dphi,
-                dspan,
-                dgrp,
-                False,
-                np.roll(idx, -1),
-                np.roll(idx, 1),
-            )
+            self._rings([v], r, g, pa, pb, prad, pgrp, dc, drad, dphi, dspan, dgrp, False)
             labels.append("the workspace boundary (bounds.polygon)")
             self.ring_group = g
             g += 1
@@ -207,10 +184,10 @@ class PolyWorld:
         self._build_grid()
 
     @staticmethod
-    def _ring(
-        v: Vec,
+    def _rings(
+        rings: list[Vec],
         r: float,
-        g: Vec,
+        g0: int,
         pa: list[Vec],
         pb: list[Vec],
         prad: list[Vec],
@@ -221,15 +198,17 @@ class PolyWorld:
         dspan: list[Vec],
         dgrp: list[Vec],
         outside: bool,
-        i_next: Vec,
-        i_prev: Vec,
     ) -> None:
-        """Capsules for closed CCW rings' edges (vertices ``v`` back to back, ring of each
-        vertex ``g``, its neighbours ``i_next`` and ``i_prev``); discs at the corners the free
-        space wraps (convex vertices of a polygon obstacle, reflex vertices of the workspace
-        ring)."""
-        nxt = v[i_next]
-        prv = v[i_prev]
+        """Capsules for closed CCW rings' edges (ring k is group ``g0 + k``); discs at the
+        corners the free space wraps (convex vertices of a polygon obstacle, reflex vertices
+        of the workspace ring). All rings in one pass, their vertices back to back."""
+        sizes = np.array([len(v) for v in rings])
+        v = np.concatenate(rings)
+        first = np.repeat(np.cumsum(sizes) - sizes, sizes)
+        pos = np.arange(len(v)) - first
+        nxt = v[first + (pos + 1) % np.repeat(sizes, sizes)]
+        prv = v[first + (pos - 1) % np.repeat(sizes, sizes)]
+        g = g0 + np.repeat(np.arange(len(rings)), sizes)
         pa.append(v)
         pb.append(nxt)
         prad.append(np.full(len(v), r))
@@ -281,13 +260,7 @@ class PolyWorld:
         bhi = np.maximum(self.a, self.b) + grow
         i0 = np.clip(np.floor((blo - self.glo) / cs).astype(int), 0, [self.nx - 1, self.ny - 1])
         i1 = np.clip(np.floor((bhi - self.glo) / cs).astype(int), 0, [self.nx - 1, self.ny - 1])
-        wx = i1[:, 0] - i0[:, 0] + 1
-        wy = i1[:, 1] - i0[:, 1] + 1
-        cnt = wx * wy
-        item = np.repeat(np.arange(self.n), cnt)
-        off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        cx = i0[item, 0] + off // wy[item]
-        cy = i0[item, 1] + off % wy[item]
+        item, cx, cy = box_cells(i0, i1)
         cell = cx * self.ny + cy
         order = np.argsort(cell, kind="stable")
         self.cell_items = item[order]
@@ -467,11 +440,10 @@ class PolyWorld:
         if not total:
             return False
         ray = np.repeat(ray_of_cell, cnt)
-        it = items[np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)]
+        it = items[ranges(s0, s0 + cnt)]
         # Most pairs miss by far: test the capsule's bounding disc first (centre: the
         # segment's midpoint). A pair that fails cannot cut the ray before its best hit.
-        reach = self.reach if rho_all is self.rho else self.half[it] + rho_all[it]
-        reach = reach[it] if rho_all is self.rho else reach
+        reach = self.reach[it] if rho_all is self.rho else self.half[it] + rho_all[it]
         d = self.mid[it] - p[ray]
         ur = u[ray]
         along = d[:, 0] * ur[:, 0] + d[:, 1] * ur[:, 1]
@@ -498,6 +470,19 @@ class PolyWorld:
         starts = np.concatenate([[0], np.cumsum(kept)])
         return CellIndex(starts, self.cell_items[keep])
 
+    def _in_cells(self, p: Vec, q: Vec, pad: float) -> Vec:
+        """The capsules registered in the cells of the box around p-q grown by ``pad``
+        (sorted, once each)."""
+        lo = np.minimum(p, q) - pad
+        hi = np.maximum(p, q) + pad
+        c0 = np.clip(np.floor((lo - self.glo) / self.cs).astype(int), 0, None)
+        c1 = np.minimum(np.floor((hi - self.glo) / self.cs).astype(int), [self.nx - 1, self.ny - 1])
+        if np.any(c1 < c0):
+            return np.zeros(0, int)
+        _, gx, gy = box_cells(c0[None, :], c1[None, :])
+        cid = gx * self.ny + gy
+        return np.unique(self.cell_items[ranges(self.cell_start[cid], self.cell_start[cid + 1])])
+
     def hits(self, p: Vec, q: Vec, rho: Vec | None = None) -> Vec:
         """Capsule indices within ``rho`` (default: the planning radius) of any segment p-q."""
         p = np.asarray(p, float).reshape(-1, 2)
@@ -509,16 +494,7 @@ class PolyWorld:
         ln = np.hypot(d[:, 0], d[:, 1])
         out: list[Vec] = []
         for k in range(len(p)):
-            lo = np.minimum(p[k], q[k])
-            hi = np.maximum(p[k], q[k])
-            c0 = np.clip(np.floor((lo - REGISTER_PAD - self.glo) / self.cs).astype(int), 0, None)
-            c1 = np.floor((hi + REGISTER_PAD - self.glo) / self.cs).astype(int)
-            c1 = np.minimum(c1, [self.nx - 1, self.ny - 1])
-            if np.any(c1 < c0):
-                continue
-            gx, gy = np.meshgrid(np.arange(c0[0], c1[0] + 1), np.arange(c0[1], c1[1] + 1))
-            cid = (gx * self.ny + gy).ravel()
-            it = np.unique(self.cell_items[_ranges(self.cell_start[cid], self.cell_start[cid + 1])])
+            it = self._in_cells(p[k], q[k], REGISTER_PAD)
             if not len(it):
                 continue
             if ln[k] > 0:
@@ -534,19 +510,7 @@ class PolyWorld:
         ``extra``): only the capsules within reach of the polyline can block them, and
         those are found once."""
         pts = np.asarray(pts, float).reshape(-1, 2)
-        found: list[Vec] = []
-        for p, q in itertools.pairwise(pts):
-            lo = np.minimum(p, q) - extra
-            hi = np.maximum(p, q) + extra
-            c0 = np.clip(np.floor((lo - self.glo) / self.cs).astype(int), 0, None)
-            c1 = np.minimum(
-                np.floor((hi - self.glo) / self.cs).astype(int), [self.nx - 1, self.ny - 1]
-            )
-            if np.any(c1 < c0):
-                continue
-            gx, gy = np.meshgrid(np.arange(c0[0], c1[0] + 1), np.arange(c0[1], c1[1] + 1))
-            cid = (gx * self.ny + gy).ravel()
-            found.append(self.cell_items[_ranges(self.cell_start[cid], self.cell_start[cid + 1])])
+        found = [self._in_cells(p, q, extra) for p, q in itertools.pairwise(pts)]
         ids = np.unique(np.concatenate(found)) if found else np.zeros(0, int)
         if len(ids) and len(pts) > 1:
             # Keep those within reach of some leg of the polyline (a hair wider: rounding).
@@ -614,18 +578,12 @@ class PolyWorld:
         out = ok.copy()
         k = np.nonzero(dense)[0]
         if len(k):
-            cnt = (wx * wy)[k]
-            seg = np.repeat(k, cnt)
-            off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-            cid = (c0[seg, 0] + off // wy[seg]) * self.ny + c0[seg, 1] + off % wy[seg]
-            s0 = self.cell_start[cid]
-            n_it = self.cell_start[cid + 1] - s0
-            total = int(n_it.sum())
-            if total:
-                row = np.repeat(seg, n_it)
-                it = self.cell_items[
-                    np.repeat(s0 - np.cumsum(n_it) + n_it, n_it) + np.arange(total)
-                ]
+            box, cx, cy = box_cells(c0[k], c1[k])
+            cid = cx * self.ny + cy
+            n_it = self.cell_start[cid + 1] - self.cell_start[cid]
+            if n_it.any():
+                row = np.repeat(k[box], n_it)
+                it = self.cell_items[ranges(self.cell_start[cid], self.cell_start[cid + 1])]
                 dist = _seg_seg_distance_rows(a[row], b[row], self.a[it], self.b[it])
                 out[row[dist < self.rho[it]]] = False
         far = np.nonzero(ok & ~dense)[0]
@@ -655,12 +613,10 @@ class PolyWorld:
         inside &= cell[:, 1] < self.ny
         k = np.nonzero(inside & ok)[0]
         cid = cell[k, 0] * self.ny + cell[k, 1]
-        s0 = self.cell_start[cid]
-        cnt = self.cell_start[cid + 1] - s0
-        total = int(cnt.sum())
-        if total:
+        cnt = self.cell_start[cid + 1] - self.cell_start[cid]
+        if cnt.any():
             row = np.repeat(k, cnt)
-            it = self.cell_items[np.repeat(s0 - np.cumsum(cnt) + cnt, cnt) + np.arange(total)]
+            it = self.cell_items[ranges(self.cell_start[cid], self.cell_start[cid + 1])]
             dist = _point_seg_distance_rows(pts[row], self.a[it], self.b[it])
             bad = row[dist < self.rho[it]]
             ok[bad] = False
@@ -771,10 +727,11 @@ def _seg_seg_distance_rows(p: Vec, q: Vec, a: Vec, b: Vec) -> Vec:
     return np.asarray(np.where((o1 * o2 < 0) & (o3 * o4 < 0), 0.0, d))
 
 
-def _ranges(starts: Vec, ends: Vec) -> Vec:
-    """Concatenation of ``arange(s, e)`` for every pair."""
-    cnt = ends - starts
-    total = int(cnt.sum())
-    if not total:
-        return np.zeros(0, int)
-    return np.asarray(np.repeat(starts - np.cumsum(cnt) + cnt, cnt) + np.arange(total))
+def box_cells(i0: Vec, i1: Vec) -> tuple[Vec, Vec, Vec]:
+    """Every cell of the boxes of cells ``i0[k] .. i1[k]`` (inclusive): (box k, x, y)."""
+    wx = i1[:, 0] - i0[:, 0] + 1
+    wy = i1[:, 1] - i0[:, 1] + 1
+    cnt = wx * wy
+    box = np.repeat(np.arange(len(i0)), cnt)
+    off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    return box, i0[box, 0] + off // wy[box], i0[box, 1] + off % wy[box]
